@@ -1,0 +1,623 @@
+"""Gymnasium environments: the scalar env and its native vector twin.  Glue only: the physics is
+in :mod:`aeroassist_env.dynamics`, the task logic in :mod:`aeroassist_env.tasks`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from aeroassist_env.dynamics import locate_crossing, rk4_step
+from aeroassist_env.observation import OBS_HIGH, OBS_LOW, encode_observation
+from aeroassist_env.params import make_atmosphere
+from aeroassist_env.tasks import (
+    REASON_CODE,
+    REASONS,
+    EnvConfig,
+    cruise_altitude_m,
+    event_values,
+    score_terminal,
+    validate_entry,
+)
+
+__all__ = [
+    "AeroassistEnv",
+    "AeroassistPullUpEnv",
+    "AeroassistCruiseEnv",
+    "AeroassistVectorEnv",
+    "AeroassistPullUpVectorEnv",
+    "AeroassistCruiseVectorEnv",
+    "make_config",
+    "OPTION_KEYS",
+]
+
+OPTION_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad", "exit_altitude_m")
+_EVENT_REASONS = {"pullup": ("exit", "crash", "skip-out"), "cruise": ("cruise", "crash", "skip-out")}
+_TARGET_ITERATIONS = 3  # warm-started Newton steps for the cruise target in the observation
+
+
+def make_config(
+    task: str,
+    config: EnvConfig | None = None,
+    atmosphere: str | None = None,
+    density_scale: float | None = None,
+    **overrides: Any,
+) -> EnvConfig:
+    """Build an :class:`EnvConfig` from keyword arguments (what ``gym.make`` passes).
+
+    ``atmosphere`` (``"exponential"`` or ``"us76"``) and ``density_scale`` select the *truth*
+    atmosphere; the nominal model (used by guidance) stays the paper's exponential one.  Other
+    keywords override :class:`EnvConfig` fields.
+    """
+    cfg = config if config is not None else EnvConfig(task=task)
+    if cfg.task != task:
+        cfg = replace(cfg, task=task)
+    unknown = set(overrides) - set(EnvConfig.__dataclass_fields__)
+    if unknown:
+        raise ValueError(
+            f"unknown env argument(s) {sorted(unknown)}; allowed: config, atmosphere, "
+            f"density_scale, {sorted(EnvConfig.__dataclass_fields__)}"
+        )
+    if overrides:
+        cfg = replace(cfg, **overrides)
+    if atmosphere is not None or density_scale is not None:
+        scale = 1.0 if density_scale is None else density_scale
+        truth = cfg.truth_model.with_(atmosphere=make_atmosphere(atmosphere or "exponential", scale))
+        cfg = replace(cfg, truth=truth)
+    return cfg
+
+
+def _observation_space() -> spaces.Box:
+    return spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
+
+
+def _action_space() -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+
+def _entry_from_options(
+    cfg: EnvConfig, options: dict[str, Any] | None, rng: np.random.Generator, n: int | None
+) -> tuple[Any, Any, Any, Any]:
+    """Entry (h, V, gamma, h_f): the envelope draw, with any option fixing a value exactly."""
+    options = dict(options or {})
+    unknown = set(options) - set(OPTION_KEYS)
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: {list(OPTION_KEYS)}")
+    h, v, g = cfg.entry_envelope.sample(rng, n)
+    h = options.get("entry_altitude_m", h)
+    v = options.get("entry_velocity_mps", v)
+    g = options.get("entry_fpa_rad", g)
+    default_exit = h if cfg.exit_altitude_m is None else cfg.exit_altitude_m
+    hf = options.get("exit_altitude_m", default_exit) if cfg.task == "pullup" else math.nan
+    validate_entry(cfg, h, v, g, hf)
+    if n is None:
+        return float(h), float(v), float(g), float(hf)
+    shape = (n,)
+    return tuple(np.broadcast_to(np.asarray(x, dtype=float), shape).copy() for x in (h, v, g, hf))
+
+
+def _check_actions(action: Any, n: int | None) -> np.ndarray:
+    a = np.asarray(action, dtype=float)
+    expected = 1 if n is None else n
+    if a.size != expected:
+        raise ValueError(f"action must hold {expected} value(s) (shape {(expected, 1)}), got {a.shape}")
+    a = a.reshape(expected)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return np.clip(a, -1.0, 1.0)
+
+
+class AeroassistEnv(gym.Env):
+    """Planar aeroassisted maneuver over the full equations of motion (1); see the task subclasses
+    :class:`AeroassistPullUpEnv` and :class:`AeroassistCruiseEnv` for the documentation."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        task: str = "pullup",
+        render_mode: str | None = None,
+        config: EnvConfig | None = None,
+        atmosphere: str | None = None,
+        density_scale: float | None = None,
+        **overrides: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}")
+        self.config = make_config(task, config, atmosphere, density_scale, **overrides)
+        self.task = self.config.task
+        self.nominal_model = self.config.nominal
+        self.truth_model = self.config.truth_model
+        self.render_mode = render_mode
+        self.observation_space = _observation_space()
+        self.action_space = _action_space()
+        self._dt = self.config.control_dt_s / self.config.rk4_substeps
+        self._reasons = _EVENT_REASONS[self.task]
+        self._state = (0.0, 0.0, 0.0, 0.0)
+        self._time_s = 0.0
+        self._entry_velocity = 0.0
+        self._exit_altitude = math.nan
+        self._target = 0.0
+        self._done = True
+        self._max_abs_eta = 0.0
+        self._history: list[tuple[float, float, float]] = []
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _target_altitude(self, v: float, iterations: int) -> float:
+        if self.task == "pullup":
+            return self._exit_altitude
+        h = cruise_altitude_m(v, self.nominal_model, math, self._target, iterations)
+        return h if math.isfinite(h) else self.config.floor_altitude_m
+
+    def _obs(self) -> np.ndarray:
+        _, v, g, h = self._state
+        return encode_observation(h, v, g, self._target, self._time_s)
+
+    def _step_info(self, eta: float) -> dict[str, Any]:
+        rng, v, g, h = self._state
+        return {
+            "altitude_m": h,
+            "velocity_mps": v,
+            "fpa_rad": g,
+            "range_m": rng,
+            "time_s": self._time_s,
+            "eta": eta,
+        }
+
+    # -- gym API -----------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        h, v, g, hf = _entry_from_options(self.config, options, self.np_random, None)
+        self._state = (0.0, v, g, h)
+        self._time_s = 0.0
+        self._entry_velocity = v
+        self._exit_altitude = hf
+        self._target = 70e3
+        self._target = self._target_altitude(v, 8)
+        self._done = False
+        self._max_abs_eta = 0.0
+        self._history = [(0.0, h, math.nan)]
+        info = self._step_info(0.0)
+        info["exit_altitude_m"] = hf
+        return self._obs(), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._done:
+            raise RuntimeError("step() called on a finished episode: call reset() first")
+        a = float(_check_actions(action, None)[0])
+        cfg, model = self.config, self.truth_model
+        eta = a * model.vehicle.eta_max
+        self._max_abs_eta = max(self._max_abs_eta, abs(eta))
+        v_before = self._state[1]
+        state = self._state
+        ev_prev = event_values(state, cfg, self._exit_altitude)
+        reason = ""
+        for _ in range(cfg.rk4_substeps):
+            new = rk4_step(state, eta, self._dt, model, math)
+            if not all(math.isfinite(x) for x in new):
+                reason = "crash"  # integration broke down (e.g. V -> 0): not a flyable state
+                break
+            ev_new = event_values(new, cfg, self._exit_altitude)
+            fired = [i for i in range(3) if ev_prev[i] < 0.0 <= ev_new[i]]
+            if fired:
+                reason, tau, new = self._locate(state, eta, fired)
+                self._time_s += tau
+                state = new
+                break
+            state, ev_prev = new, ev_new
+            self._time_s += self._dt
+        self._state = state
+        terminated = reason != ""
+        truncated = not terminated and self._time_s >= cfg.max_time_s - 1e-9
+        if truncated:
+            reason = "timeout"
+        self._target = self._target_altitude(state[1], _TARGET_ITERATIONS)
+        reward = -(v_before - state[1]) / cfg.reward_scale_mps
+        info = self._step_info(eta)
+        self._history.append((self._time_s, state[3], eta))
+        if reason:
+            self._done = True
+            final = self._final_info(eta, reason)
+            reward -= final["penalty_mps"] / cfg.reward_scale_mps
+            info.update(final)
+        return self._obs(), reward, terminated, truncated, info
+
+    def _locate(self, state: tuple, eta: float, fired: list[int]) -> tuple[str, float, tuple]:
+        arrays = tuple(np.array([x]) for x in state)
+        best = (math.inf, "", state)
+        for i in fired:
+
+            def event(s: tuple, i: int = i) -> np.ndarray:
+                return event_values(s, self.config, self._exit_altitude)[i]
+
+            tau, located = locate_crossing(arrays, np.array([eta]), self._dt, event, self.truth_model)
+            if tau[0] < best[0]:
+                best = (float(tau[0]), self._reasons[i], tuple(float(x[0]) for x in located))
+        return best[1], best[0], best[2]
+
+    def _final_info(self, eta: float, reason: str) -> dict[str, Any]:
+        scored = score_terminal(
+            tuple(np.array([x]) for x in self._state),
+            np.array([eta]),
+            np.array([REASON_CODE[reason]]),
+            self.config,
+            np.array([self._entry_velocity]),
+            np.array([self._exit_altitude]),
+        )
+        residuals = {
+            k: float(v[0])
+            for k, v in scored.items()
+            if k not in ("velocity_loss_mps", "success", "penalty_mps")
+        }
+        return {
+            "velocity_loss_mps": float(scored["velocity_loss_mps"][0]),
+            "maneuver_time_s": self._time_s,
+            "success": bool(scored["success"][0]),
+            "reason": reason,
+            "residuals": residuals,
+            "penalty_mps": float(scored["penalty_mps"][0]),
+            "max_abs_eta": self._max_abs_eta,
+        }
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        return render_trajectory(self._history, self.task, self.truth_model.vehicle.eta_max)
+
+
+def render_trajectory(history: list[tuple[float, float, float]], task: str, eta_max: float) -> np.ndarray:
+    """HxWx3 uint8 picture: altitude vs time and eta vs time (matplotlib, Agg)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    t = np.array([p[0] for p in history])
+    h = np.array([p[1] for p in history]) / 1000.0
+    eta = np.array([p[2] for p in history])
+    fig = Figure(figsize=(6.4, 4.8), dpi=80)
+    canvas = FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    ax1.plot(t, h, color="tab:blue")
+    ax1.set_ylabel("altitude [km]")
+    ax1.set_title(f"Aeroassist {task}")
+    ax1.grid(True, alpha=0.3)
+    ax2.step(t, eta, where="post", color="tab:red")
+    ax2.set_ylim(-eta_max * 1.05, eta_max * 1.05)
+    ax2.set_ylabel("eta = C_L / C_L*")
+    ax2.set_xlabel("time [s]")
+    ax2.grid(True, alpha=0.3)
+    fig.tight_layout()
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+
+
+class AeroassistPullUpEnv(AeroassistEnv):
+    """Pull-up maneuver: enter the atmosphere and climb back out through a specified altitude
+    while losing as little speed as possible (paper: "Pull-Up Maneuver", terminal condition 7a).
+
+    ## Description
+    A lifting vehicle enters at altitude h_i, speed V_i and flight-path angle gamma_i (a few
+    degrees down) and is simulated over the full planar equations of motion (1) about a
+    non-rotating spherical Earth, exponential atmosphere rho_s exp(-h/H) with rho_s = 1.225
+    kg/m^3, H = 7 km (or the US76 atmosphere as truth).  The agent commands the normalized lift
+    coefficient eta = C_L/C_L*; drag follows C_D = C_D0 + K C_L^2.  The episode ends when the
+    vehicle climbs back through the exit altitude h_f.
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: eta = action * eta_max (eta_max = 3, C_L,max = 1.0).  Actions
+    outside [-1, 1] are clipped; a non-finite action raises ValueError.  The action is held
+    for ``control_dt_s`` (default 1 s), integrated by ``rk4_substeps`` RK4 steps.
+
+    ## Observation Space
+    ``Box(5,) float32``, see :mod:`aeroassist_env.observation` and use
+    :func:`aeroassist_env.decode_observation` to get physical units back:
+
+    | index | meaning                    | unit | scaling              |
+    |-------|----------------------------|------|----------------------|
+    | 0     | altitude h                 | m    | (h - 85 km) / 45 km  |
+    | 1     | velocity V                 | m/s  | (V - 8 km/s) / 2 km/s|
+    | 2     | flight-path angle gamma    | rad  | gamma / 0.1          |
+    | 3     | exit altitude h_f          | m    | (h_f - 85 km) / 45 km|
+    | 4     | elapsed time t             | s    | t / 500 s            |
+
+    ## Rewards
+    Each step: -(V_before - V_after) / reward_scale_mps (default 100 m/s), so the
+    undiscounted return is -(velocity loss)/100 minus penalties.  Crash, skip-out and timeout
+    cost ``failure_penalty_mps`` (default 2000 m/s, i.e. -20).  The exit condition is met
+    exactly by the event, so it carries no terminal-constraint penalty.
+
+    ## Starting State
+    Without options: h_i ~ U(70, 100) km, V_i ~ U(8000, 8400) m/s, gamma_i ~ U(-0.03, -0.01)
+    rad (the paper: 8200 m/s, -0.02 rad), h_f = h_i.  ``reset(options=...)`` fixes any of
+    ``entry_altitude_m``, ``entry_velocity_mps``, ``entry_fpa_rad``, ``exit_altitude_m``;
+    invalid values raise ValueError naming the field and its allowed range.
+
+    ## Episode End
+    Terminated on: exit (upward crossing of h_f, located inside the step: success), crash
+    (altitude floor, default 40 km), skip-out (above 130 km).  Truncated at ``max_time_s``
+    (default 1000 s; ``gym.make`` also adds a TimeLimit of 1200 steps).  The final ``info``
+    holds ``velocity_loss_mps``, ``maneuver_time_s``, ``success``, ``reason`` (exit / crash /
+    skip-out / timeout), ``residuals`` (``exit_altitude_error_m``, ``final_fpa_rad``),
+    ``penalty_mps`` and ``max_abs_eta``.  Every step's ``info`` holds ``altitude_m``,
+    ``velocity_mps``, ``fpa_rad``, ``range_m``, ``time_s`` and the applied ``eta``.
+
+    ## Arguments
+    ``gym.make("aeroassist_env:AeroassistPullUp-v0", render_mode=None, config=None,
+    atmosphere=None, density_scale=None, **EnvConfig fields)``: ``atmosphere`` ("exponential"
+    or "us76") and ``density_scale`` set the truth atmosphere; other keywords override
+    :class:`aeroassist_env.EnvConfig` fields (``control_dt_s``, ``exit_altitude_m``, ...).
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        super().__init__("pullup", render_mode=render_mode, **kwargs)
+
+
+class AeroassistCruiseEnv(AeroassistEnv):
+    """Guidance to an optimal cruise altitude (paper: terminal conditions 22a-b).
+
+    ## Description
+    Same vehicle and physics as :class:`AeroassistPullUpEnv`.  The goal is the start of a
+    constant-altitude cruise at maximum L/D: gamma = 0 (22a) at the altitude where eta = -1
+    holds the flight-path angle constant at the current speed (22b, exact dimensional form:
+    (1/2) rho V S C_L*/m = V/r - g/V).  The paper gives no stopping rule for this maneuver
+    (NOTES.md item 7): the episode ends at the first upward crossing of gamma = 0 and the
+    cruise condition is scored there.
+
+    ## Action Space
+    As :class:`AeroassistPullUpEnv`.
+
+    ## Observation Space
+    As :class:`AeroassistPullUpEnv`, except index 3: the cruise altitude implied by the
+    current speed under the nominal model (what the vehicle knows on board).
+
+    ## Rewards
+    Per step as the pull-up.  At the gamma = 0 crossing: -cruise_penalty_mps_per_km *
+    |altitude error in km| / reward_scale_mps (default 200 m/s per km).  Crash, skip-out and
+    timeout: -failure_penalty_mps / reward_scale_mps.
+
+    ## Starting State
+    Without options: h_i ~ U(70, 100) km, V_i ~ U(8800, 9200) m/s, gamma_i within +-0.005 rad
+    of the line from -0.035 rad at 70 km to -0.065 rad at 100 km (the paper's Table 2 pairs).
+    Options as the pull-up, without ``exit_altitude_m``.
+
+    ## Episode End
+    Terminated at the first upward crossing of gamma = 0 (reason "cruise"; success when
+    |altitude error| <= ``cruise_altitude_tol_m``, default 1 km), crash or skip-out;
+    truncated at ``max_time_s``.  The final ``residuals`` hold ``cruise_condition_residual``
+    ((V/r - g/V) / ((1/2) rho V S C_L*/m) - 1), ``cruise_altitude_error_m``,
+    ``cruise_altitude_m`` (truth model) and ``final_eta``.
+
+    ## Arguments
+    As :class:`AeroassistPullUpEnv` (``exit_altitude_m`` is ignored).
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        super().__init__("cruise", render_mode=render_mode, **kwargs)
+
+
+class AeroassistVectorEnv(VectorEnv):
+    """Native batched twin of :class:`AeroassistEnv`: numpy over the same physics function.
+
+    Gymnasium 1.x next-step autoreset: the step after an episode ends resets that sub-env
+    (its action is ignored, reward 0, flags False).  For the same entry conditions and actions
+    it gives the scalar env's trajectories.  ``reset(options=...)`` takes the scalar env's keys
+    with scalar or shape-``(num_envs,)`` values.  ``info`` holds arrays, with Gymnasium's
+    ``_key`` masks for the end-of-episode keys (flat, and ``residuals`` nested).
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        task: str = "pullup",
+        render_mode: str | None = None,
+        config: EnvConfig | None = None,
+        atmosphere: str | None = None,
+        density_scale: float | None = None,
+        max_episode_steps: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError("the vector env does not render; use the scalar env")
+        self.config = make_config(task, config, atmosphere, density_scale, **overrides)
+        self.task = self.config.task
+        self.nominal_model = self.config.nominal
+        self.truth_model = self.config.truth_model
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.single_observation_space = _observation_space()
+        self.single_action_space = _action_space()
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._dt = self.config.control_dt_s / self.config.rk4_substeps
+        self._reason_codes = [REASON_CODE[r] for r in _EVENT_REASONS[self.task]]
+        z = np.zeros(num_envs)
+        self._state = (z.copy(), z.copy(), z.copy(), z.copy())
+        self._time_s = z.copy()
+        self._entry_velocity = z.copy()
+        self._exit_altitude = np.full(num_envs, np.nan)
+        self._target = np.full(num_envs, 70e3)
+        self._max_abs_eta = z.copy()
+        self._autoreset = np.zeros(num_envs, dtype=bool)
+        # Step limit as gym.make's TimeLimit would apply it (make_vec passes the spec's value).
+        self.max_episode_steps = max_episode_steps
+        self._steps = np.zeros(num_envs, dtype=int)
+
+    def _target_altitude(self, v: np.ndarray, mask: np.ndarray, iterations: int) -> None:
+        if self.task == "pullup":
+            self._target = self._exit_altitude.copy()
+            return
+        h = cruise_altitude_m(v[mask], self.nominal_model, np, self._target[mask], iterations)
+        self._target[mask] = np.where(np.isfinite(h), h, self.config.floor_altitude_m)
+
+    def _reset_envs(self, mask: np.ndarray, options: dict[str, Any] | None) -> None:
+        n = int(mask.sum())
+        h, v, g, hf = _entry_from_options(self.config, options, self.np_random, n)
+        for comp, val in zip(self._state, (np.zeros(n), v, g, h), strict=True):
+            comp[mask] = val
+        self._time_s[mask] = 0.0
+        self._entry_velocity[mask] = v
+        self._exit_altitude[mask] = hf
+        self._max_abs_eta[mask] = 0.0
+        self._steps[mask] = 0
+        self._target[mask] = 70e3
+        self._target_altitude(self._state[1], mask, 8)
+
+    def _obs(self) -> np.ndarray:
+        _, v, g, h = self._state
+        return encode_observation(h, v, g, self._target, self._time_s)
+
+    def _step_info(self, eta: np.ndarray) -> dict[str, Any]:
+        rng, v, g, h = self._state
+        info = {
+            "altitude_m": h.copy(),
+            "velocity_mps": v.copy(),
+            "fpa_rad": g.copy(),
+            "range_m": rng.copy(),
+            "time_s": self._time_s.copy(),
+            "eta": eta.copy(),
+        }
+        ones = np.ones(self.num_envs, dtype=bool)
+        info.update({f"_{k}": ones for k in list(info)})
+        return info
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._reset_envs(np.ones(self.num_envs, dtype=bool), options)
+        self._autoreset[:] = False
+        info = self._step_info(np.zeros(self.num_envs))
+        return self._obs(), info
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        n = self.num_envs
+        a = _check_actions(actions, n)
+        cfg, model = self.config, self.truth_model
+        eta = a * model.vehicle.eta_max
+        resetting = self._autoreset.copy()
+        eta = np.where(resetting, 0.0, eta)
+        v_before = self._state[1].copy()
+        running = ~resetting
+        reason = np.zeros(n, dtype=int)
+        state = self._state
+        ev_prev = event_values(state, cfg, self._exit_altitude)
+        for _ in range(cfg.rk4_substeps):
+            active = running & (reason == 0)
+            if not active.any():
+                break
+            new = rk4_step(state, eta, self._dt, model, np)
+            finite = np.logical_and.reduce([np.isfinite(x) for x in new])
+            broke = active & ~finite
+            reason[broke] = REASON_CODE["crash"]
+            ev_new = event_values(new, cfg, self._exit_altitude)
+            best_tau = np.full(n, np.inf)
+            best_state = tuple(x.copy() for x in new)
+            for i, code in enumerate(self._reason_codes):
+                fired = active & finite & (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
+                if not fired.any():
+                    continue
+                idx = np.flatnonzero(fired)
+
+                def event(s: tuple, i: int = i, idx: np.ndarray = idx) -> np.ndarray:
+                    return event_values(s, cfg, self._exit_altitude[idx])[i]
+
+                sub = tuple(x[idx] for x in state)
+                tau, located = locate_crossing(sub, eta[idx], self._dt, event, model)
+                better = tau < best_tau[idx]
+                sel = idx[better]
+                best_tau[sel] = tau[better]
+                reason[sel] = code
+                for comp, loc in zip(best_state, located, strict=True):
+                    comp[sel] = loc[better]
+            stepped = active & finite
+            ended = np.isfinite(best_tau)
+            self._time_s += np.where(stepped, np.where(ended, best_tau, self._dt), 0.0)
+            state = tuple(np.where(stepped, b, s) for b, s in zip(best_state, state, strict=True))
+            ev_prev = tuple(np.where(stepped, e, p) for e, p in zip(ev_new, ev_prev, strict=True))
+        self._state = state
+        terminated = reason != 0
+        self._steps += running
+        out_of_time = self._time_s >= cfg.max_time_s - 1e-9
+        if self.max_episode_steps is not None:
+            out_of_time |= self._steps >= self.max_episode_steps
+        truncated = running & ~terminated & out_of_time
+        reason[truncated] = REASON_CODE["timeout"]
+        self._max_abs_eta = np.where(running, np.maximum(self._max_abs_eta, np.abs(eta)), 0.0)
+        self._target_altitude(state[1], running, _TARGET_ITERATIONS)
+        reward = np.where(running, -(v_before - state[1]) / cfg.reward_scale_mps, 0.0)
+        info = self._step_info(eta)
+        done = terminated | truncated
+        if done.any():
+            reward -= self._add_final_info(info, done, eta, reason) / cfg.reward_scale_mps
+        if resetting.any():
+            self._reset_envs(resetting, None)
+        self._autoreset = done
+        return self._obs(), reward, terminated, truncated, info
+
+    def _add_final_info(
+        self, info: dict[str, Any], done: np.ndarray, eta: np.ndarray, reason: np.ndarray
+    ) -> np.ndarray:
+        """Put the end-of-episode keys (masked by ``done``) into ``info``; return penalties."""
+        idx = np.flatnonzero(done)
+        scored = score_terminal(
+            tuple(x[idx] for x in self._state),
+            eta[idx],
+            reason[idx],
+            self.config,
+            self._entry_velocity[idx],
+            self._exit_altitude[idx],
+        )
+        n = self.num_envs
+
+        def full(values: np.ndarray, fill: Any, dtype: Any) -> np.ndarray:
+            out = np.full(n, fill, dtype=dtype)
+            out[idx] = values
+            return out
+
+        info["velocity_loss_mps"] = full(scored.pop("velocity_loss_mps"), np.nan, float)
+        info["maneuver_time_s"] = full(self._time_s[idx], np.nan, float)
+        info["success"] = full(scored.pop("success"), False, bool)
+        info["reason"] = full(np.array([REASONS[c] for c in reason[idx]], dtype=object), None, object)
+        penalty = full(scored.pop("penalty_mps"), 0.0, float)
+        info["penalty_mps"] = penalty
+        info["max_abs_eta"] = full(self._max_abs_eta[idx], np.nan, float)
+        residuals = {k: full(v, np.nan, float) for k, v in scored.items()}
+        residuals.update({f"_{k}": done.copy() for k in scored})
+        info["residuals"] = residuals
+        for key in ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "penalty_mps"):
+            info[f"_{key}"] = done.copy()
+        info["_max_abs_eta"] = done.copy()
+        info["_residuals"] = done.copy()
+        return penalty
+
+
+class AeroassistPullUpVectorEnv(AeroassistVectorEnv):
+    """Vector twin of :class:`AeroassistPullUpEnv` (``gym.make_vec(..., "vector_entry_point")``)."""
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
+        super().__init__(num_envs, "pullup", render_mode=render_mode, **kwargs)
+
+
+class AeroassistCruiseVectorEnv(AeroassistVectorEnv):
+    """Vector twin of :class:`AeroassistCruiseEnv` (``gym.make_vec(..., "vector_entry_point")``)."""
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
+        super().__init__(num_envs, "cruise", render_mode=render_mode, **kwargs)

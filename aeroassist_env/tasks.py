@@ -1,0 +1,334 @@
+"""Task definitions: configuration, terminal events, residuals, rewards (pure functions).
+
+Two maneuvers from the paper:
+
+* ``"pullup"``: exit at a specified altitude h_f (terminal condition 7a); the episode ends
+  when the vehicle climbs back up through h_f.
+* ``"cruise"``: guidance to an optimal cruise altitude (22a-b).  The paper never says when its
+  cruise simulations stopped (``NOTES.md`` item 7).  Here the episode ends at the first upward
+  crossing of gamma = 0 (22a), and the max-L/D cruise condition (22b) is *scored* there in its
+  exact dimensional form: at gamma = 0 with eta = -1, dgamma/dt = 0, i.e.
+
+      (1/2) rho(h) V S C_L* / m = V / r - g / V.
+
+  The residual reported is ``(V/r - g/V) / ((1/2) rho V S C_L*/m) - 1`` (0 on the cruise
+  condition; > 0 means the vehicle is too high, the lift at eta = -1 too weak), and the
+  altitude error is h minus the cruise altitude implied by the final speed
+  (:func:`cruise_altitude_m`, truth model).  Success is ``|altitude error| <= tolerance``.
+
+Failures common to both: crash (the altitude floor), skip-out (leaving the sensible atmosphere
+at the skip-out altitude without meeting the task), timeout (a truncation, not a termination).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from aeroassist_env.dynamics import State
+from aeroassist_env.params import Model
+
+__all__ = [
+    "TASKS",
+    "REASONS",
+    "EntryEnvelope",
+    "EnvConfig",
+    "PULLUP_ENVELOPE",
+    "CRUISE_ENVELOPE",
+    "cruise_altitude_m",
+    "event_values",
+    "score_terminal",
+    "validate_entry",
+]
+
+TASKS = ("pullup", "cruise")
+# Termination reasons; index 0 means "still flying".
+REASONS = ("", "exit", "cruise", "crash", "skip-out", "timeout")
+REASON_CODE = {name: i for i, name in enumerate(REASONS)}
+
+MAX_ENTRY_VELOCITY_MPS = 15000.0
+MAX_ALTITUDE_M = 200e3
+
+
+@dataclass(frozen=True)
+class EntryEnvelope:
+    """Distribution of entry conditions drawn by ``reset()`` without options.
+
+    Altitude is uniform on ``altitude_m``; speed uniform on ``velocity_mps``; the flight-path
+    angle is uniform within ``+-fpa_halfwidth_rad`` of a line from ``fpa_at_low_rad`` (at the
+    lowest entry altitude) to ``fpa_at_high_rad`` (at the highest), so that the cruise
+    envelope follows the paper's Table 2 pairing of altitude and angle.
+    """
+
+    altitude_m: tuple[float, float] = (70e3, 100e3)
+    velocity_mps: tuple[float, float] = (8000.0, 8400.0)
+    fpa_at_low_rad: float = -0.02
+    fpa_at_high_rad: float = -0.02
+    fpa_halfwidth_rad: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("altitude_m", "velocity_mps"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+                raise ValueError(f"EntryEnvelope.{name} must be (low, high) with 0 < low <= high")
+        if not (0 <= self.fpa_halfwidth_rad < 0.5):
+            raise ValueError("EntryEnvelope.fpa_halfwidth_rad must be in [0, 0.5)")
+
+    def sample(self, rng: np.random.Generator, n: int | None = None) -> tuple[Any, Any, Any]:
+        """Draw (altitude_m, velocity_mps, fpa_rad); floats when ``n`` is None, else arrays."""
+        size = 1 if n is None else n
+        h = rng.uniform(*self.altitude_m, size=size)
+        v = rng.uniform(*self.velocity_mps, size=size)
+        lo, hi = self.altitude_m
+        frac = (h - lo) / (hi - lo) if hi > lo else np.zeros(size)
+        center = self.fpa_at_low_rad + frac * (self.fpa_at_high_rad - self.fpa_at_low_rad)
+        g = center + rng.uniform(-self.fpa_halfwidth_rad, self.fpa_halfwidth_rad, size=size)
+        if n is None:
+            return float(h[0]), float(v[0]), float(g[0])
+        return h, v, g
+
+
+# Paper envelopes: pull-up V = 8200 m/s, gamma = -0.02 rad; cruise V = 9000 m/s with gamma from
+# -0.035 rad at 70 km to -0.065 rad at 100 km (Table 2).  Both over 70-100 km.
+PULLUP_ENVELOPE = EntryEnvelope()
+CRUISE_ENVELOPE = EntryEnvelope(
+    velocity_mps=(8800.0, 9200.0),
+    fpa_at_low_rad=-0.035,
+    fpa_at_high_rad=-0.065,
+    fpa_halfwidth_rad=0.005,
+)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Configuration of one environment (both the scalar and the vector env).
+
+    Attributes
+    ----------
+    task : str
+        ``"pullup"`` or ``"cruise"``.
+    nominal : Model
+        What guidance knows: the policies and the exact solver use this model.
+    truth : Model or None
+        What the env simulates; ``None`` means the nominal model (no mismatch).
+    control_dt_s : float
+        Control interval [s]: the action is held for this long (default 1 s).
+    rk4_substeps : int
+        RK4 steps per control interval (default 1; RK4 at 1 s is accurate to ~1e-6 m/s here,
+        because the fastest dynamics, the altitude/flight-path oscillation, has a ~300 s period).
+    floor_altitude_m : float
+        Crash floor (default 40 km).
+    skip_altitude_m : float
+        Skip-out altitude: above it the vehicle has left the sensible atmosphere (130 km).
+    max_time_s : float
+        Time limit [s] (default 1000 s); reaching it truncates the episode.
+    reward_scale_mps : float
+        Reward = -(velocity lost) / reward_scale_mps per step (default 100 m/s).
+    failure_penalty_mps : float
+        Penalty for crash, skip-out and timeout, in m/s of velocity (default 2000 m/s).
+    cruise_altitude_tol_m : float
+        Cruise success tolerance on the altitude error (default 1 km).
+    cruise_penalty_mps_per_km : float
+        Cruise terminal penalty per km of |altitude error| (default 200 m/s per km).
+    exit_altitude_m : float or None
+        Pull-up exit altitude h_f; ``None`` means h_f = entry altitude (the paper's choice).
+    envelope : EntryEnvelope or None
+        Entry distribution; ``None`` selects the task's paper envelope.
+    """
+
+    task: str = "pullup"
+    nominal: Model = field(default_factory=Model)
+    truth: Model | None = None
+    control_dt_s: float = 1.0
+    rk4_substeps: int = 1
+    floor_altitude_m: float = 40e3
+    skip_altitude_m: float = 130e3
+    max_time_s: float = 1000.0
+    reward_scale_mps: float = 100.0
+    failure_penalty_mps: float = 2000.0
+    cruise_altitude_tol_m: float = 1000.0
+    cruise_penalty_mps_per_km: float = 200.0
+    exit_altitude_m: float | None = None
+    envelope: EntryEnvelope | None = None
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"EnvConfig.task must be one of {TASKS}, got {self.task!r}")
+        _check_range("control_dt_s", self.control_dt_s, 1e-3, 60.0)
+        if not (isinstance(self.rk4_substeps, int) and 1 <= self.rk4_substeps <= 1000):
+            raise ValueError(
+                f"EnvConfig.rk4_substeps must be an integer in [1, 1000], got {self.rk4_substeps!r}"
+            )
+        _check_range("floor_altitude_m", self.floor_altitude_m, 0.0, 100e3)
+        _check_range("skip_altitude_m", self.skip_altitude_m, self.floor_altitude_m, MAX_ALTITUDE_M)
+        _check_range("max_time_s", self.max_time_s, self.control_dt_s, 5000.0)
+        _check_range("reward_scale_mps", self.reward_scale_mps, 1e-6, 1e6)
+        _check_range("failure_penalty_mps", self.failure_penalty_mps, 0.0, 1e6)
+        _check_range("cruise_altitude_tol_m", self.cruise_altitude_tol_m, 0.0, 1e5)
+        _check_range("cruise_penalty_mps_per_km", self.cruise_penalty_mps_per_km, 0.0, 1e6)
+        if self.exit_altitude_m is not None:
+            _check_exit_altitude(self.exit_altitude_m, self)
+
+    @property
+    def truth_model(self) -> Model:
+        """The model the env simulates."""
+        return self.nominal if self.truth is None else self.truth
+
+    @property
+    def entry_envelope(self) -> EntryEnvelope:
+        """The entry distribution in force."""
+        if self.envelope is not None:
+            return self.envelope
+        return PULLUP_ENVELOPE if self.task == "pullup" else CRUISE_ENVELOPE
+
+
+def _check_range(name: str, value: Any, lo: float, hi: float) -> None:
+    ok = isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi
+    if not ok:
+        raise ValueError(f"EnvConfig.{name} must be a finite number in [{lo:g}, {hi:g}], got {value!r}")
+
+
+def _check_exit_altitude(value: Any, cfg: EnvConfig) -> None:
+    lo, hi = cfg.floor_altitude_m, cfg.skip_altitude_m
+    ok = isinstance(value, int | float) and math.isfinite(value) and lo < value < hi
+    if not ok:
+        raise ValueError(
+            f"exit_altitude_m must be a finite number in ({lo:g}, {hi:g}) m "
+            f"(between the floor and the skip-out altitude), got {value!r}"
+        )
+
+
+def validate_entry(
+    cfg: EnvConfig, altitude_m: Any, velocity_mps: Any, fpa_rad: Any, exit_altitude_m: Any
+) -> None:
+    """Raise ValueError naming the field and its allowed range if an entry condition is invalid."""
+
+    def check(name: str, value: Any, lo: float, hi: float, open_lo: bool, open_hi: bool) -> None:
+        arr = np.asarray(value, dtype=float) if _is_number_like(value) else None
+        if arr is None or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+        bad = (arr <= lo if open_lo else arr < lo) | (arr >= hi if open_hi else arr > hi)
+        if np.any(bad):
+            lb = "(" if open_lo else "["
+            rb = ")" if open_hi else "]"
+            raise ValueError(f"{name} must be in {lb}{lo:g}, {hi:g}{rb}, got {value!r}")
+
+    check("entry_altitude_m", altitude_m, cfg.floor_altitude_m, cfg.skip_altitude_m, True, True)
+    check("entry_velocity_mps", velocity_mps, 0.0, MAX_ENTRY_VELOCITY_MPS, True, False)
+    check("entry_fpa_rad", fpa_rad, -math.pi / 2, math.pi / 2, True, True)
+    if cfg.task == "pullup":
+        check("exit_altitude_m", exit_altitude_m, cfg.floor_altitude_m, cfg.skip_altitude_m, True, True)
+
+
+def _is_number_like(value: Any) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return not isinstance(value, str | bytes)
+
+
+def cruise_altitude_m(
+    velocity_mps: Any, model: Model, xp: ModuleType = np, guess_m: Any = 70e3, iterations: int = 8
+) -> Any:
+    """Altitude at which eta = -1 holds the vehicle at gamma = 0 with speed V (eq. 22b, exact).
+
+    Solves ``ln rho(h) = ln(2 (m/S) (V/r - g/V) / (V C_L*))`` with r = R_e + h, g = mu/r^2, by
+    Newton's method on h with a finite-difference slope (exact for the exponential model in
+    one step up to the weak r-dependence; a few steps for the piecewise-exponential US76).
+    Returns NaN (numpy) or ``nan`` (float) where V is below circular speed (no such altitude).
+    """
+    veh, pl = model.vehicle, model.planet
+    v = velocity_mps
+    h = guess_m + 0.0 * v
+    dh = 10.0
+
+    def f(alt: Any) -> Any:
+        r = pl.radius_m + alt
+        need = (v / r - pl.mu_m3ps2 / (r * r * v)) * 2.0 * veh.mass_per_area_kgpm2 / (v * veh.cl_star)
+        if xp is math:
+            if need <= 0:
+                return math.nan
+        else:
+            need = np.where(need > 0, need, np.nan)
+        return xp.log(model.atmosphere.density(alt, xp)) - xp.log(need)
+
+    for _ in range(iterations):
+        f0 = f(h)
+        slope = (f(h + dh) - f0) / dh
+        h = h - f0 / slope
+        if xp is math and not math.isfinite(h):
+            return math.nan
+    return h
+
+
+def event_values(state: State, cfg: EnvConfig, exit_altitude_m: Any) -> tuple[Any, Any, Any]:
+    """Event functions (task, crash, skip-out): an event occurs when one crosses 0 upward.
+
+    Task event: pull-up ``h - h_f`` (climbing through the exit altitude), cruise ``gamma``
+    (first upward crossing of gamma = 0, constraint 22a).  Crash: ``floor - h``.  Skip-out:
+    ``h - h_skip``.  Works on floats and numpy arrays.
+    """
+    _, _, gamma, h = state
+    task_value = h - exit_altitude_m if cfg.task == "pullup" else gamma
+    return task_value, cfg.floor_altitude_m - h, h - cfg.skip_altitude_m
+
+
+def score_terminal(
+    state: State,
+    eta: np.ndarray,
+    reason: np.ndarray,
+    cfg: EnvConfig,
+    entry_velocity_mps: np.ndarray,
+    exit_altitude_m: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Terminal residuals, success and penalty (in m/s) for a batch of finished episodes.
+
+    Parameters
+    ----------
+    state : tuple of arrays (n,)
+        Final (located) state.
+    eta : array (n,)
+        Normalized lift coefficient applied at the end.
+    reason : array of int (n,)
+        Codes into :data:`REASONS`.
+
+    Returns
+    -------
+    dict of arrays
+        ``velocity_loss_mps``, ``success``, ``penalty_mps`` and the task's residuals:
+        pull-up ``exit_altitude_error_m``, ``final_fpa_rad``; cruise
+        ``cruise_condition_residual``, ``cruise_altitude_error_m``, ``cruise_altitude_m``,
+        ``final_eta``.
+    """
+    _, v, gamma, h = (np.asarray(x, dtype=float) for x in state)
+    failed = (reason == REASON_CODE["crash"]) | (reason == REASON_CODE["skip-out"])
+    failed |= reason == REASON_CODE["timeout"]
+    out: dict[str, np.ndarray] = {"velocity_loss_mps": entry_velocity_mps - v}
+    penalty = np.where(failed, cfg.failure_penalty_mps, 0.0)
+    if cfg.task == "pullup":
+        out["exit_altitude_error_m"] = h - exit_altitude_m
+        out["final_fpa_rad"] = gamma
+        success = reason == REASON_CODE["exit"]
+    else:
+        truth = cfg.truth_model
+        veh, pl = truth.vehicle, truth.planet
+        r = pl.radius_m + h
+        lift_max = 0.5 * truth.atmosphere.density(h, np) * v * veh.cl_star / veh.mass_per_area_kgpm2
+        out["cruise_condition_residual"] = (v / r - pl.mu_m3ps2 / (r * r * v)) / lift_max - 1.0
+        h_cruise = cruise_altitude_m(v, truth, np, guess_m=h)
+        err = h - h_cruise
+        out["cruise_altitude_m"] = h_cruise
+        out["cruise_altitude_error_m"] = err
+        out["final_eta"] = np.asarray(eta, dtype=float)
+        reached = reason == REASON_CODE["cruise"]
+        success = reached & (np.abs(err) <= cfg.cruise_altitude_tol_m)
+        err_km = np.where(np.isfinite(err), np.abs(err) / 1000.0, 10.0)
+        penalty = penalty + np.where(reached, cfg.cruise_penalty_mps_per_km * err_km, 0.0)
+    out["success"] = success
+    out["penalty_mps"] = penalty
+    return out

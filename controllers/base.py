@@ -1,0 +1,103 @@
+"""The one policy interface of the project (the same as Stable-Baselines3 models').
+
+Every policy, classical or learned, offers::
+
+    action, state = policy.predict(observation, state=None, episode_start=None, deterministic=True)
+
+``observation`` is one observation of shape ``(5,)`` or a batch ``(n, 5)``; the action has shape
+``(1,)`` or ``(n, 1)`` (float32 in [-1, 1]), so ``stable_baselines3.common.evaluation.
+evaluate_policy`` and the eval suite treat all policies alike.  Classical laws read only the
+observation (through :func:`aeroassist_env.decode_observation`) and the *nominal* model.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from aeroassist_env.observation import ObservedState, decode_observation
+from aeroassist_env.params import Model
+
+__all__ = ["Policy", "GuidancePolicy", "env_nominal"]
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """Anything with SB3's ``predict`` signature."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]: ...
+
+
+def env_nominal(env: Any) -> tuple[str, Model]:
+    """(task, nominal model) of a scalar env, a wrapped env or the native vector env."""
+    base = getattr(env, "unwrapped", env)
+    if not hasattr(base, "nominal_model"):
+        raise TypeError(f"{type(env).__name__} is not an aeroassist env (no nominal_model)")
+    return base.task, base.nominal_model
+
+
+class GuidancePolicy(ABC):
+    """Base for feedback laws that compute eta from the decoded physical state.
+
+    Subclasses implement :meth:`command`; this class handles single vs batched observations,
+    per-episode internal state (reset on ``episode_start``, or when the observed elapsed time
+    is 0), the eta -> action mapping, clipping to the vehicle's eta bound and a NaN guard.
+
+    Parameters
+    ----------
+    task : str
+        ``"pullup"`` or ``"cruise"``.
+    nominal : Model
+        The model the law believes in (never the env's truth).
+    """
+
+    name = "guidance"
+
+    def __init__(self, task: str, nominal: Model) -> None:
+        self.task = task
+        self.nominal = nominal
+        self.eta_max = nominal.vehicle.eta_max
+
+    @classmethod
+    def from_env(cls, env: Any, **kwargs: Any) -> GuidancePolicy:
+        """Build the law from an env's task and *nominal* model (not its truth)."""
+        task, nominal = env_nominal(env)
+        return cls(task, nominal, **kwargs)
+
+    @abstractmethod
+    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
+        """Normalized lift coefficient eta for a batch of decoded states (arrays of shape (n,)).
+
+        ``new_episode[k]`` is True when batch slot ``k`` starts an episode: internal tracking
+        state for that slot must be re-initialized.
+        """
+
+    def reset(self) -> None:
+        """Forget all internal state (called by the eval runner between episodes)."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=float)
+        single = obs.ndim == 1
+        batch = obs.reshape(1, -1) if single else obs
+        decoded = decode_observation(batch)
+        new = decoded.time_s <= 0.0
+        if episode_start is not None:
+            new = new | np.asarray(episode_start, dtype=bool).reshape(-1)
+        eta = np.asarray(self.command(decoded, new), dtype=float).reshape(-1)
+        eta = np.where(np.isfinite(eta), eta, 0.0)
+        action = np.clip(eta / self.eta_max, -1.0, 1.0).astype(np.float32).reshape(-1, 1)
+        return (action[0] if single else action), state
