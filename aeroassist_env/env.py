@@ -39,7 +39,10 @@ __all__ = [
 ]
 
 OPTION_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad", "exit_altitude_m")
-_EVENT_REASONS = {"pullup": ("exit", "crash", "skip-out"), "cruise": ("cruise", "crash", "skip-out")}
+_EVENT_REASONS = {
+    "pullup": ("exit", "crash", "skip-out"),
+    "cruise": ("cruise", "crash", "skip-out"),
+}
 _TARGET_ITERATIONS = 3  # warm-started Newton steps for the cruise target in the observation
 
 
@@ -69,7 +72,9 @@ def make_config(
         cfg = replace(cfg, **overrides)
     if atmosphere is not None or density_scale is not None:
         scale = 1.0 if density_scale is None else density_scale
-        truth = cfg.truth_model.with_(atmosphere=make_atmosphere(atmosphere or "exponential", scale))
+        truth = cfg.truth_model.with_(
+            atmosphere=make_atmosphere(atmosphere or "exponential", scale)
+        )
         cfg = replace(cfg, truth=truth)
     return cfg
 
@@ -107,7 +112,9 @@ def _check_actions(action: Any, n: int | None) -> np.ndarray:
     a = np.asarray(action, dtype=float)
     expected = 1 if n is None else n
     if a.size != expected:
-        raise ValueError(f"action must hold {expected} value(s) (shape {(expected, 1)}), got {a.shape}")
+        raise ValueError(
+            f"action must hold {expected} value(s) (shape {(expected, 1)}), got {a.shape}"
+        )
     a = a.reshape(expected)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite, got {action!r}")
@@ -239,7 +246,9 @@ class AeroassistEnv(gym.Env):
             def event(s: tuple, i: int = i) -> np.ndarray:
                 return event_values(s, self.config, self._exit_altitude)[i]
 
-            tau, located = locate_crossing(arrays, np.array([eta]), self._dt, event, self.truth_model)
+            tau, located = locate_crossing(
+                arrays, np.array([eta]), self._dt, event, self.truth_model
+            )
             if tau[0] < best[0]:
                 best = (float(tau[0]), self._reasons[i], tuple(float(x[0]) for x in located))
         return best[1], best[0], best[2]
@@ -274,7 +283,9 @@ class AeroassistEnv(gym.Env):
         return render_trajectory(self._history, self.task, self.truth_model.vehicle.eta_max)
 
 
-def render_trajectory(history: list[tuple[float, float, float]], task: str, eta_max: float) -> np.ndarray:
+def render_trajectory(
+    history: list[tuple[float, float, float]], task: str, eta_max: float
+) -> np.ndarray:
     """HxWx3 uint8 picture: altitude vs time and eta vs time (matplotlib, Agg)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -595,7 +606,9 @@ class AeroassistVectorEnv(VectorEnv):
         info["velocity_loss_mps"] = full(scored.pop("velocity_loss_mps"), np.nan, float)
         info["maneuver_time_s"] = full(self._time_s[idx], np.nan, float)
         info["success"] = full(scored.pop("success"), False, bool)
-        info["reason"] = full(np.array([REASONS[c] for c in reason[idx]], dtype=object), None, object)
+        info["reason"] = full(
+            np.array([REASONS[c] for c in reason[idx]], dtype=object), None, object
+        )
         penalty = full(scored.pop("penalty_mps"), 0.0, float)
         info["penalty_mps"] = penalty
         info["max_abs_eta"] = full(self._max_abs_eta[idx], np.nan, float)

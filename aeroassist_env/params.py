@@ -33,12 +33,14 @@ __all__ = [
 ]
 
 
-def _check_positive(obj: object, *names: str) -> None:
+def _check_positive(obj: object, *names: str, allow_zero: bool = False) -> None:
     for name in names:
         value = getattr(obj, name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        ok = isinstance(value, int | float) and math.isfinite(value)
+        if not (ok and (value >= 0 if allow_zero else value > 0)):
+            bound = ">= 0" if allow_zero else "> 0"
             raise ValueError(
-                f"{type(obj).__name__}.{name} must be a finite number > 0, got {value!r}"
+                f"{type(obj).__name__}.{name} must be a finite number {bound}, got {value!r}"
             )
 
 
@@ -77,7 +79,7 @@ class ExponentialAtmosphere:
     scale_height_m : float
         1/beta [m]; not given by the paper (see module docstring).
     density_scale : float
-        Multiplicative density bias (1.0 = nominal); for dispersed "truth" models.
+        Multiplicative density bias (1.0 = nominal; 0 = vacuum); for dispersed "truth" models.
     """
 
     surface_density_kgpm3: float = 1.225
@@ -87,7 +89,8 @@ class ExponentialAtmosphere:
     name = "exponential"
 
     def __post_init__(self) -> None:
-        _check_positive(self, "surface_density_kgpm3", "scale_height_m", "density_scale")
+        _check_positive(self, "surface_density_kgpm3", "scale_height_m")
+        _check_positive(self, "density_scale", allow_zero=True)
 
     @property
     def beta_per_m(self) -> float:
@@ -181,7 +184,7 @@ class US76Atmosphere:
     Attributes
     ----------
     density_scale : float
-        Multiplicative density bias (1.0 = the standard).
+        Multiplicative density bias (1.0 = the standard; 0 = vacuum).
     """
 
     density_scale: float = 1.0
@@ -189,7 +192,7 @@ class US76Atmosphere:
     name = "us76"
 
     def __post_init__(self) -> None:
-        _check_positive(self, "density_scale")
+        _check_positive(self, "density_scale", allow_zero=True)
 
     def density(self, altitude_m: Any, xp: ModuleType = np) -> Any:
         """Density [kg/m^3] at ``altitude_m`` (float or numpy array)."""
@@ -329,6 +332,10 @@ def nondimensional(model: Model) -> NonDimensional:
             f"got {type(atm).__name__}"
         )
     rho_s = atm.surface_density_kgpm3 * atm.density_scale
+    if rho_s <= 0:
+        raise ValueError(
+            "nondimensional(model) needs a density_scale > 0 (A1, A2 vanish in vacuum)"
+        )
     veh = model.vehicle
     beta = atm.beta_per_m
     return NonDimensional(

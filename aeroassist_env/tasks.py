@@ -189,7 +189,9 @@ class EnvConfig:
 def _check_range(name: str, value: Any, lo: float, hi: float) -> None:
     ok = isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi
     if not ok:
-        raise ValueError(f"EnvConfig.{name} must be a finite number in [{lo:g}, {hi:g}], got {value!r}")
+        raise ValueError(
+            f"EnvConfig.{name} must be a finite number in [{lo:g}, {hi:g}], got {value!r}"
+        )
 
 
 def _check_exit_altitude(value: Any, cfg: EnvConfig) -> None:
@@ -221,7 +223,14 @@ def validate_entry(
     check("entry_velocity_mps", velocity_mps, 0.0, MAX_ENTRY_VELOCITY_MPS, True, False)
     check("entry_fpa_rad", fpa_rad, -math.pi / 2, math.pi / 2, True, True)
     if cfg.task == "pullup":
-        check("exit_altitude_m", exit_altitude_m, cfg.floor_altitude_m, cfg.skip_altitude_m, True, True)
+        check(
+            "exit_altitude_m",
+            exit_altitude_m,
+            cfg.floor_altitude_m,
+            cfg.skip_altitude_m,
+            True,
+            True,
+        )
 
 
 def _is_number_like(value: Any) -> bool:
@@ -249,7 +258,9 @@ def cruise_altitude_m(
 
     def f(alt: Any) -> Any:
         r = pl.radius_m + alt
-        need = (v / r - pl.mu_m3ps2 / (r * r * v)) * 2.0 * veh.mass_per_area_kgpm2 / (v * veh.cl_star)
+        need = (
+            (v / r - pl.mu_m3ps2 / (r * r * v)) * 2.0 * veh.mass_per_area_kgpm2 / (v * veh.cl_star)
+        )
         if xp is math:
             if need <= 0:
                 return math.nan
