@@ -64,7 +64,7 @@ class ObservedState(NamedTuple):
 def encode_observation(
     altitude_m: Any, velocity_mps: Any, fpa_rad: Any, target_altitude_m: Any, time_s: Any
 ) -> np.ndarray:
-    """Normalized float32 observation, shape ``broadcast(inputs).shape + (5,)``, clipped to the box."""
+    """Normalized float32 observation of shape ``broadcast(inputs).shape + (5,)``, clipped."""
     values = (
         (altitude_m - ALTITUDE_REF_M) / ALTITUDE_SCALE_M,
         (velocity_mps - VELOCITY_REF_MPS) / VELOCITY_SCALE_MPS,

@@ -80,7 +80,7 @@ class GuidancePolicy(ABC):
         state for that slot must be re-initialized.
         """
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 (optional hook: stateless laws need nothing)
         """Forget all internal state (called by the eval runner between episodes)."""
 
     def predict(

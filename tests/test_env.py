@@ -245,7 +245,7 @@ def test_crash_skip_out_timeout() -> None:
 
     env = gym.make(IDS[0], max_time_s=20.0)
     env.reset(options=PAPER_PULLUP)
-    for k in range(20):
+    for _ in range(20):
         _, r, term, trunc, info = env.step(np.array([0.3], dtype=np.float32))
     assert trunc and not term and info["reason"] == "timeout" and not info["success"]
     with pytest.raises(RuntimeError):
