@@ -1,0 +1,211 @@
+"""Training pipeline: tiny-budget runs that checkpoint, resume (also after a kill), save, load and
+predict; reproducibility; clear errors on bad input before any training starts."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from controllers.ppo import PPOPolicy, make_policy
+from training.config import TASK_ENV_ID, load_hyperparams
+from training.train import latest_checkpoint, main, parse_args, train, validate_args
+
+REPO = Path(__file__).resolve().parent.parent
+TINY = {
+    "n_envs": 4,
+    "n_timesteps": 1024,
+    "policy": "MlpPolicy",
+    "n_steps": 64,
+    "batch_size": 128,
+    "n_epochs": 2,
+    "gamma": 0.999,
+    "learning_rate": "lin_3e-4",
+    "normalize": "dict(norm_obs=True, norm_reward=True, gamma=0.999)",
+    "policy_kwargs": "dict(log_std_init=-1.0, net_arch=[16, 16])",
+    "vec_env": "native",
+    "checkpoint_freq": 256,
+}
+
+
+def _config(tmp_path: Path, **overrides: object) -> Path:
+    section = {**TINY, **overrides}
+    path = tmp_path / "tiny.yml"
+    path.write_text(yaml.safe_dump({env_id: section for env_id in TASK_ENV_ID.values()}))
+    return path
+
+
+def _args(cfg: Path, out: Path, task: str = "pullup", steps: int = 1024, *extra: str) -> list[str]:
+    return [
+        "--task", task, "--config", str(cfg), "--seed", "3", "--total-timesteps", str(steps),
+        "--out", str(out), "--no-progress-bar", *extra,
+    ]  # fmt: skip
+
+
+def _decoded_eval(policy: PPOPolicy, task: str) -> None:
+    import gymnasium as gym
+
+    env = gym.make(TASK_ENV_ID[task])
+    obs, _ = env.reset(seed=1)
+    action, state = policy.predict(obs)
+    assert action.shape == (1,) and action.dtype == np.float32
+    assert np.all(np.abs(action) <= 1.0) and state is None
+    batch = np.stack([obs, env.observation_space.sample()])
+    actions, _ = policy.predict(batch, episode_start=np.array([True, True]))
+    assert (
+        actions.shape == (2, 1) and np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
+    )
+    env.close()
+
+
+@pytest.mark.parametrize("task", ["pullup", "cruise"])
+def test_tiny_training_checkpoints_resumes_saves_and_loads(tmp_path: Path, task: str) -> None:
+    cfg = _config(tmp_path)
+    out = tmp_path / "run"
+    meta = train(parse_args(_args(cfg, out, task, 1024)))
+    assert meta["total_timesteps"] == 1024
+    ckpt = latest_checkpoint(out)
+    assert ckpt is not None and ckpt[2] == 1024 and ckpt[1] is not None  # model + VecNormalize
+    assert (out / "model.zip").is_file() and (out / "vecnormalize.pkl").is_file()
+    recorded = yaml.safe_load((out / "metadata.yml").read_text())
+    for key in (
+        "config",
+        "seed",
+        "command",
+        "versions",
+        "training_wall_time_s",
+        "steps_per_second",
+    ):
+        assert key in recorded
+    assert recorded["versions"]["stable_baselines3"] and recorded["versions"]["torch"]
+    # Resume to a larger budget continues from the checkpoint's step count.
+    meta2 = train(parse_args(_args(cfg, out, task, 2048, "--resume")))
+    assert meta2["resumed_from_step"] == 1024 and meta2["total_timesteps"] == 2048
+    policy = make_policy(task, None, path=out)
+    assert policy.vecnormalize is not None and not policy.vecnormalize.training
+    assert not policy.vecnormalize.norm_reward
+    _decoded_eval(policy, task)
+
+
+def test_same_seed_same_result(tmp_path: Path) -> None:
+    import torch
+
+    cfg = _config(tmp_path, n_timesteps=512)
+    params = []
+    for name in ("a", "b", "c"):
+        seed = "4" if name == "c" else "3"
+        args = _args(cfg, tmp_path / name, "pullup", 512)
+        args[args.index("--seed") + 1] = seed
+        train(parse_args(args))
+        params.append(PPOPolicy(tmp_path / name).model.policy.state_dict())
+    assert all(torch.equal(params[0][k], params[1][k]) for k in params[0])
+    assert not all(torch.equal(params[0][k], params[2][k]) for k in params[0])
+
+
+def test_kill_mid_run_then_resume(tmp_path: Path) -> None:
+    cfg = _config(tmp_path, checkpoint_freq=512)
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "training.train", *_args(cfg, out, "pullup", 10_000_000)]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while latest_checkpoint(out) is None or latest_checkpoint(out)[2] < 1024:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "no checkpoint within 60 s"
+            time.sleep(0.2)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert not (out / "model.zip").exists()  # it really died mid-run
+    step = latest_checkpoint(out)[2]
+    meta = train(parse_args(_args(cfg, out, "pullup", step + 512, "--resume")))
+    assert meta["resumed_from_step"] == step
+    assert meta["total_timesteps"] == step + 512
+    assert (out / "model.zip").is_file()
+
+
+def test_unknown_task_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "never"
+    assert main(_args(_config(tmp_path), out, "orbit")) == 2
+    err = capsys.readouterr().err
+    assert "--task" in err and "pullup" in err and "cruise" in err
+    assert not out.exists()
+
+
+def test_missing_config_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="config file not found"):
+        validate_args(parse_args(_args(tmp_path / "nope.yml", tmp_path / "o")))
+
+
+def test_bad_yaml_key_is_a_clear_error(tmp_path: Path) -> None:
+    cfg = _config(tmp_path, learning_rte=3e-4)
+    with pytest.raises(ValueError, match="learning_rte"):
+        validate_args(parse_args(_args(cfg, tmp_path / "o")))
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ({"n_envs": 0}, "n_envs"),
+        ({"learning_rate": "fast"}, "learning_rate"),
+        ({"vec_env": "threads"}, "vec_env"),
+        ({"normalize": "dict(norm_obs=True, norm_rewards=True)"}, "norm_rewards"),
+        ({"env_kwargs": {"control_dt": 2.0}}, "control_dt"),
+        ({"env_kwargs": {"control_dt_s": -1.0}}, "control_dt_s"),
+    ],
+)
+def test_bad_values_are_clear_errors(tmp_path: Path, override: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        validate_args(parse_args(_args(_config(tmp_path, **override), tmp_path / "o")))
+
+
+def test_invalid_yaml_and_missing_section(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yml"
+    bad.write_text("a: [unclosed\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_hyperparams(bad, TASK_ENV_ID["pullup"])
+    other = tmp_path / "other.yml"
+    other.write_text(yaml.safe_dump({"CartPole-v1": {"n_envs": 1}}))
+    with pytest.raises(ValueError, match="no section"):
+        load_hyperparams(other, TASK_ENV_ID["pullup"])
+
+
+def test_resume_without_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        train(parse_args(_args(_config(tmp_path), tmp_path / "empty", "pullup", 512, "--resume")))
+
+
+def test_shipped_configs_parse() -> None:
+    for name in ("ppo.yml",):
+        for task, env_id in TASK_ENV_ID.items():
+            cfg = load_hyperparams(REPO / "training" / "configs" / name, env_id)
+            assert cfg.n_envs >= 1 and cfg.env_id == env_id, task
+
+
+def test_native_adapter_autoresets_in_the_same_step() -> None:
+    """SB3 convention: a finished sub-env's returned obs is already the next episode's first obs
+    (elapsed time 0), and its terminal observation is in the info."""
+    from training.vec import NativeVecEnv
+
+    venv = NativeVecEnv(TASK_ENV_ID["pullup"], 3)
+    venv.seed(0)
+    venv.reset()
+    done_seen = False
+    for _ in range(600):
+        obs, _, done, infos = venv.step(np.full((3, 1), 0.8, dtype=np.float32))
+        for i in np.flatnonzero(done):
+            done_seen = True
+            assert obs[i, 4] == 0.0  # t / 500 s of a fresh episode
+            assert infos[i]["terminal_observation"][4] > 0.0
+            assert "velocity_loss_mps" in infos[i]
+        if done_seen:
+            break
+    assert done_seen

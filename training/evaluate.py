@@ -1,0 +1,147 @@
+"""Evaluate trained PPO runs on the paper cases and an envelope grid (deterministic policy).
+
+    python -m training.evaluate --task pullup runs/pullup_s0 [runs/pullup_s1 ...] [--variant ppo]
+        [--reference zero|exact] [--json out.json]
+
+Prints, per run, the velocity loss and success on the eight paper cases (Table 1 for the
+pull-up, Table 2 for the cruise) and summary statistics over a grid of other envelope entries;
+with ``--reference`` also the gap to another registered policy (the zero-order law, or the
+exact optimum once ``controllers.exact`` has landed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from itertools import product
+from typing import Any
+
+import numpy as np
+
+__all__ = ["paper_cases", "grid_cases", "evaluate_policy_on", "main"]
+
+
+def paper_cases(task: str) -> list[dict[str, float]]:
+    """The paper's entry conditions (Table 1: V = 8200, gamma = -0.02, h_f = h_i; Table 2)."""
+    if task == "pullup":
+        return [
+            {"entry_altitude_m": h * 1e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
+            for h in (100, 90, 80, 70)
+        ]
+    pairs = ((100, -0.065), (90, -0.054), (80, -0.045), (70, -0.035))
+    return [
+        {"entry_altitude_m": h * 1e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": g}
+        for h, g in pairs
+    ]
+
+
+def grid_cases(task: str) -> list[dict[str, float]]:
+    """A grid over the task's default entry envelope (edges included)."""
+    alts = np.arange(70e3, 100e3 + 1, 5e3)
+    if task == "pullup":
+        return [
+            {"entry_altitude_m": float(h), "entry_velocity_mps": v, "entry_fpa_rad": g}
+            for h, v, g in product(alts, (8000.0, 8200.0, 8400.0), (-0.03, -0.02, -0.01))
+        ]
+    out = []
+    for h, v, dg in product(alts, (8800.0, 9200.0, 9000.0), (-0.005, 0.0, 0.005)):
+        center = -0.035 + (h - 70e3) / 30e3 * (-0.065 + 0.035)
+        out.append(
+            {
+                "entry_altitude_m": float(h),
+                "entry_velocity_mps": v,
+                "entry_fpa_rad": float(center + dg),
+            }
+        )
+    return out
+
+
+def evaluate_policy_on(
+    policy: Any, task: str, cases: list[dict[str, float]]
+) -> dict[str, np.ndarray]:
+    """Final info arrays of ``policy`` flown once from each case (native vector env)."""
+    from eval.runner import run_batch
+
+    keys = cases[0].keys()
+    options = {k: np.array([c[k] for c in cases]) for k in keys}
+    return run_batch(policy, task, len(cases), options=options, seed=0)
+
+
+def _summary(res: dict[str, np.ndarray], ref: dict[str, np.ndarray] | None) -> dict[str, Any]:
+    loss = res["velocity_loss_mps"]
+    out: dict[str, Any] = {
+        "loss_mps": [round(float(x), 2) for x in loss],
+        "success": [bool(x) for x in res["success"]],
+        "reason": [str(x) for x in res["reason"]],
+    }
+    if "cruise_altitude_error_m" in res:
+        out["cruise_altitude_error_m"] = [
+            round(float(x), 1) for x in res["cruise_altitude_error_m"]
+        ]
+    if ref is not None:
+        out["ref_loss_mps"] = [round(float(x), 2) for x in ref["velocity_loss_mps"]]
+        out["gap_pct"] = [round(float(x), 2) for x in 100 * (loss / ref["velocity_loss_mps"] - 1)]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m training.evaluate")
+    p.add_argument("--task", required=True, choices=("pullup", "cruise"))
+    p.add_argument("--variant", default="ppo", choices=("ppo", "residual"))
+    p.add_argument(
+        "--reference", default=None, help="registered policy name to compare with (zero, exact)"
+    )
+    p.add_argument("--json", default=None)
+    p.add_argument("runs", nargs="+")
+    args = p.parse_args(argv)
+
+    import gymnasium as gym
+
+    from controllers.ppo import make_policy
+    from controllers.registry import make_policy as make_registered
+    from training.config import TASK_ENV_ID
+
+    env = gym.make(TASK_ENV_ID[args.task])
+    paper, grid = paper_cases(args.task), grid_cases(args.task)
+    refs = None
+    if args.reference:
+        ref_policy = make_registered(args.reference, args.task, env)
+        refs = (
+            evaluate_policy_on(ref_policy, args.task, paper),
+            evaluate_policy_on(ref_policy, args.task, grid),
+        )
+    report: dict[str, Any] = {}
+    for run in args.runs:
+        pol = make_policy(args.task, env, variant=args.variant, path=run)
+        rp = evaluate_policy_on(pol, args.task, paper)
+        rg = evaluate_policy_on(pol, args.task, grid)
+        sp = _summary(rp, None if refs is None else refs[0])
+        sg = _summary(rg, None if refs is None else refs[1])
+        report[run] = {"paper": sp, "grid": sg}
+        line = (
+            f"{run}: paper loss {sp['loss_mps']} success {sum(sp['success'])}/{len(sp['success'])}"
+        )
+        if "cruise_altitude_error_m" in sp:
+            line += f" alt_err {sp['cruise_altitude_error_m']}"
+        if refs is not None:
+            line += f" ref {sp['ref_loss_mps']} gap% {sp['gap_pct']}"
+        print(line)
+        gl = np.array(sg["loss_mps"])
+        line = (
+            f"   grid: success {sum(sg['success'])}/{len(sg['success'])} loss mean {gl.mean():.2f}"
+        )
+        if refs is not None:
+            gap = np.array(sg["gap_pct"])
+            line += f" gap% mean {gap.mean():.2f} max {gap.max():.2f} min {gap.min():.2f}"
+        if "cruise_altitude_error_m" in sg:
+            line += f" |alt_err| max {np.abs(sg['cruise_altitude_error_m']).max():.0f} m"
+        print(line, flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,347 @@
+"""One entry point to train PPO (plain or residual) on an aeroassist task.
+
+Example::
+
+    python -m training.train --task pullup --config training/configs/ppo.yml --seed 0 \\
+        --total-timesteps 2000000 --out runs/pullup_s0 [--resume] [--tensorboard runs/tb] \\
+        [--variant ppo|residual]
+
+Writes to ``--out``: ``model.zip``, ``vecnormalize.pkl`` (when the config normalizes),
+``metadata.yml`` (the YAML section, seed, command, library versions, wall time, SPS) and
+``checkpoints/`` (model + VecNormalize every ``checkpoint_freq`` steps).  ``--resume`` continues
+from the newest checkpoint in ``--out/checkpoints`` (same config and seed required), so a killed
+run loses at most one checkpoint interval.  Same seed + config -> same result on one machine
+(torch with one thread, seeded env draws); a resumed run continues the schedules exactly but
+its env draws after the resume point differ from an uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import re
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from training.config import TASK_ENV_ID, TrainConfig, load_hyperparams
+
+__all__ = ["main", "train", "build_vec_env", "parse_args", "latest_checkpoint", "VARIANTS"]
+
+VARIANTS = ("ppo", "residual")
+CHECKPOINT_PREFIX = "ppo"
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="aeroassist-train", description="Train a PPO guidance policy on an aeroassist task."
+    )
+    p.add_argument("--task", required=True, help="pullup or cruise")
+    p.add_argument("--config", default="training/configs/ppo.yml", help="RL-Zoo style YAML file")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--total-timesteps", type=int, default=None, help="default: n_timesteps of the config"
+    )
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument(
+        "--resume", action="store_true", help="continue from the newest checkpoint in --out"
+    )
+    p.add_argument("--tensorboard", default=None, help="TensorBoard log directory")
+    p.add_argument(
+        "--variant",
+        default="ppo",
+        help="ppo or residual (bounded correction to the zero-order law)",
+    )
+    p.add_argument("--no-progress-bar", action="store_true")
+    p.add_argument(
+        "--checkpoint-freq", type=int, default=None, help="override checkpoint_freq (env steps)"
+    )
+    return p.parse_args(argv)
+
+
+def validate_args(args: argparse.Namespace) -> TrainConfig:
+    """Check every input and load the config section; raises ValueError/FileNotFoundError early."""
+    if args.task not in TASK_ENV_ID:
+        raise ValueError(f"--task must be one of {sorted(TASK_ENV_ID)}, got {args.task!r}")
+    if args.variant not in VARIANTS:
+        raise ValueError(f"--variant must be one of {VARIANTS}, got {args.variant!r}")
+    if args.total_timesteps is not None and args.total_timesteps < 1:
+        raise ValueError(f"--total-timesteps must be >= 1, got {args.total_timesteps}")
+    if args.checkpoint_freq is not None and args.checkpoint_freq < 1:
+        raise ValueError(f"--checkpoint-freq must be >= 1, got {args.checkpoint_freq}")
+    if not (0 <= args.seed < 2**32):
+        raise ValueError(f"--seed must be in [0, 2**32), got {args.seed}")
+    cfg = load_hyperparams(args.config, TASK_ENV_ID[args.task])
+    # The env kwargs are checked by building one env (cheap) before any training starts.
+    import gymnasium as gym
+
+    gym.make(cfg.env_id, **cfg.env_kwargs).close()
+    if args.variant == "residual":
+        _base_policy(args.task, cfg)
+    return cfg
+
+
+def _base_policy(task: str, cfg: TrainConfig) -> Any:
+    """The zero-order law for the residual variant (built on the env's nominal model)."""
+    import gymnasium as gym
+
+    try:
+        from controllers.zero_order import make_policy
+    except ImportError as exc:
+        raise ValueError(f"--variant residual needs controllers.zero_order: {exc}") from exc
+    env = gym.make(cfg.env_id, **cfg.env_kwargs)
+    try:
+        return make_policy(task, env)
+    finally:
+        env.close()
+
+
+def build_vec_env(task: str, cfg: TrainConfig, variant: str, n_envs: int | None = None) -> Any:
+    """The (unnormalized) SB3 vec env of the task and variant, with episode statistics."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from training.vec import ResidualVecEnv, make_sb3_vec_env
+
+    venv = make_sb3_vec_env(cfg.vec_env, cfg.env_id, n_envs or cfg.n_envs, cfg.env_kwargs)
+    venv = VecMonitor(venv, info_keywords=("velocity_loss_mps", "success"))
+    if variant == "residual":
+        venv = ResidualVecEnv(venv, _base_policy(task, cfg), cfg.residual_bound)
+    return venv
+
+
+def latest_checkpoint(out: Path) -> tuple[Path, Path | None, int] | None:
+    """(model zip, VecNormalize pkl or None, step) of the newest checkpoint under ``out``."""
+    folder = out / "checkpoints"
+    best: tuple[Path, Path | None, int] | None = None
+    for zip_path in folder.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
+        m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", zip_path.name)
+        if not m:
+            continue
+        step = int(m.group(1))
+        pkl = folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{step}_steps.pkl"
+        if best is None or step > best[2]:
+            best = (zip_path, pkl if pkl.exists() else None, step)
+    return best
+
+
+def _versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": str(torch.__version__),
+        "gymnasium": gymnasium.__version__,
+        "numpy": np.__version__,
+    }
+
+
+def _run_key(args: argparse.Namespace, cfg: TrainConfig) -> dict[str, Any]:
+    return {"task": args.task, "variant": args.variant, "seed": args.seed, "config": cfg.raw}
+
+
+def train(args: argparse.Namespace) -> dict[str, Any]:
+    """Train according to parsed ``args``; returns the metadata written beside the model."""
+    cfg = validate_args(args)
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)  # shared 2-core machine; also makes runs reproducible
+    out = Path(args.out)
+    total = args.total_timesteps if args.total_timesteps is not None else cfg.n_timesteps
+    ckpt_freq = args.checkpoint_freq if args.checkpoint_freq is not None else cfg.checkpoint_freq
+    run_file = out / "run.json"
+    resume_from = latest_checkpoint(out) if args.resume else None
+    if args.resume:
+        if resume_from is None:
+            raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+        if run_file.exists():
+            previous = json.loads(run_file.read_text())
+            if previous.get("key") != json.loads(json.dumps(_run_key(args, cfg))):
+                raise ValueError(
+                    f"--resume: {out} was trained with another task/variant/seed/config"
+                )
+    out.mkdir(parents=True, exist_ok=True)
+    set_random_seed(args.seed)
+    venv = build_vec_env(args.task, cfg, args.variant)
+    prior_wall = 0.0
+    if resume_from is not None:
+        zip_path, pkl_path, step = resume_from
+        if cfg.normalize is not None:
+            if pkl_path is None:
+                raise FileNotFoundError(
+                    f"--resume: checkpoint {zip_path.name} has no VecNormalize file"
+                )
+            venv = VecNormalize.load(str(pkl_path), venv)
+            venv.training = True
+        model = PPO.load(str(zip_path), env=venv, device="cpu", tensorboard_log=args.tensorboard)
+        model.set_random_seed(args.seed + step)  # new env draws after the resume point
+        if run_file.exists():
+            prior_wall = float(
+                json.loads(run_file.read_text())
+                .get("wall_time_s_at_checkpoints", {})
+                .get(str(step), 0.0)
+            )
+        print(f"resuming from {zip_path} at step {model.num_timesteps}", flush=True)
+    else:
+        if cfg.normalize is not None:
+            venv = VecNormalize(venv, **cfg.normalize)
+        model = PPO(
+            cfg.policy,
+            venv,
+            seed=args.seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=args.tensorboard,
+            **cfg.ppo_kwargs,
+        )
+    run_state = {"key": _run_key(args, cfg), "wall_time_s_at_checkpoints": {}}
+    if resume_from is not None and run_file.exists():
+        run_state["wall_time_s_at_checkpoints"] = json.loads(run_file.read_text()).get(
+            "wall_time_s_at_checkpoints", {}
+        )
+    run_file.write_text(json.dumps(run_state, indent=1))
+    t0 = time.perf_counter()
+    start_steps = model.num_timesteps
+    checkpoint = _TimedCheckpoint(
+        max(ckpt_freq // venv.num_envs, 1),
+        out,
+        run_file,
+        run_state,
+        t0,
+        prior_wall,
+        cfg.normalize is not None,
+    )
+    callbacks = CallbackList([checkpoint, _EpisodeStats()])
+    remaining = max(total - model.num_timesteps, 0)
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining,
+            callback=callbacks,
+            progress_bar=not args.no_progress_bar,
+            reset_num_timesteps=resume_from is None,
+            tb_log_name=f"{args.task}_{args.variant}_s{args.seed}",
+        )
+    wall = time.perf_counter() - t0
+    model.save(out / "model.zip")
+    if isinstance(venv, VecNormalize):
+        venv.save(str(out / "vecnormalize.pkl"))
+    steps_done = model.num_timesteps - start_steps
+    meta = {
+        "task": args.task,
+        "variant": args.variant,
+        "env_id": cfg.env_id,
+        "seed": args.seed,
+        "command": shlex.join(["python", "-m", "training.train", *sys.argv[1:]])
+        if sys.argv and sys.argv[0].endswith(("train.py", "__main__.py", "aeroassist-train"))
+        else "train(" + json.dumps(vars(args)) + ")",
+        "config_file": str(args.config),
+        "config": cfg.raw,
+        "total_timesteps": int(model.num_timesteps),
+        "resumed_from_step": None if resume_from is None else resume_from[2],
+        "training_wall_time_s": round(prior_wall + wall, 2),
+        "this_session_wall_time_s": round(wall, 2),
+        "steps_per_second": round(steps_done / wall, 1) if wall > 0 else None,
+        "vec_env": cfg.vec_env,
+        "n_envs": cfg.n_envs,
+        "residual_bound": cfg.residual_bound if args.variant == "residual" else None,
+        "normalize": cfg.normalize is not None,
+        "versions": _versions(),
+        "torch_threads": 1,
+        "machine": platform.machine(),
+        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    (out / "metadata.yml").write_text(yaml.safe_dump(meta, sort_keys=False))
+    venv.close()
+    return meta
+
+
+def _callback_base() -> type:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    return BaseCallback
+
+
+class _TimedCheckpoint(_callback_base()):  # type: ignore[misc]
+    """Model (+ VecNormalize) every ``save_freq`` calls, with the cumulative wall time recorded."""
+
+    def __init__(
+        self,
+        save_freq: int,
+        out: Path,
+        run_file: Path,
+        run_state: dict,
+        t0: float,
+        prior_wall: float,
+        norm: bool,
+    ) -> None:
+        super().__init__()
+        self.save_freq, self.out, self.run_file, self.run_state = (
+            save_freq,
+            out,
+            run_file,
+            run_state,
+        )
+        self.t0, self.prior_wall, self.norm = t0, prior_wall, norm
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            folder = self.out / "checkpoints"
+            folder.mkdir(parents=True, exist_ok=True)
+            step = self.num_timesteps
+            if self.norm:  # VecNormalize first: a checkpoint counts only once its zip exists
+                self.model.get_vec_normalize_env().save(
+                    str(folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{step}_steps.pkl")
+                )
+            tmp = folder / f"tmp_{step}.zip"
+            self.model.save(tmp)
+            tmp.replace(folder / f"{CHECKPOINT_PREFIX}_{step}_steps.zip")
+            wall = self.prior_wall + time.perf_counter() - self.t0
+            self.run_state["wall_time_s_at_checkpoints"][str(step)] = round(wall, 2)
+            self.run_file.write_text(json.dumps(self.run_state, indent=1))
+        return True
+
+
+class _EpisodeStats(_callback_base()):  # type: ignore[misc]
+    """Log the success rate and velocity loss of finished training episodes."""
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            if "success" in info:
+                self.logger.record_mean("aeroassist/success", float(info["success"]))
+                self.logger.record_mean(
+                    "aeroassist/velocity_loss_mps", float(info["velocity_loss_mps"])
+                )
+        return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point (``aeroassist-train``)."""
+    args = parse_args(argv)
+    try:
+        meta = train(args)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"aeroassist-train: error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        f"trained {meta['task']}/{meta['variant']} seed {meta['seed']}: "
+        f"{meta['total_timesteps']} steps, "
+        f"{meta['training_wall_time_s']:.1f} s, {meta['steps_per_second']} steps/s -> {args.out}",
+        flush=True,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
