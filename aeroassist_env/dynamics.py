@@ -30,9 +30,9 @@ STATE_NAMES = ("range_m", "velocity_mps", "fpa_rad", "altitude_m")
 
 def namespace_of(x: Any) -> ModuleType:
     """The math namespace for ``x``: ``math`` for floats, ``numpy`` for arrays, else ``casadi``."""
-    if isinstance(x, float | int):
+    if isinstance(x, (float, int)):  # noqa: UP038 (a tuple is faster)
         return math
-    if isinstance(x, np.ndarray | np.generic):
+    if isinstance(x, (np.ndarray, np.generic)):  # noqa: UP038
         return np
     import casadi
 
@@ -86,16 +86,23 @@ def eom(state: State, eta: Any, model: Model, xp: ModuleType = math) -> State:
 
 def rk4_step(state: State, eta: Any, dt: Any, model: Model, xp: ModuleType = math) -> State:
     """One classical Runge-Kutta step of :func:`eom` with ``eta`` held constant over ``dt``."""
-    k1 = eom(state, eta, model, xp)
-    s2 = tuple(x + 0.5 * dt * k for x, k in zip(state, k1, strict=True))
-    k2 = eom(s2, eta, model, xp)
-    s3 = tuple(x + 0.5 * dt * k for x, k in zip(state, k2, strict=True))
-    k3 = eom(s3, eta, model, xp)
-    s4 = tuple(x + dt * k for x, k in zip(state, k3, strict=True))
-    k4 = eom(s4, eta, model, xp)
-    return tuple(
-        x + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-        for x, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True)
+    # Unrolled over the four components: the scalar env's hot path (no zip/tuple machinery).
+    x0, x1, x2, x3 = state
+    half = 0.5 * dt
+    a0, a1, a2, a3 = eom(state, eta, model, xp)
+    b0, b1, b2, b3 = eom(
+        (x0 + half * a0, x1 + half * a1, x2 + half * a2, x3 + half * a3), eta, model, xp
+    )
+    c0, c1, c2, c3 = eom(
+        (x0 + half * b0, x1 + half * b1, x2 + half * b2, x3 + half * b3), eta, model, xp
+    )
+    d0, d1, d2, d3 = eom((x0 + dt * c0, x1 + dt * c1, x2 + dt * c2, x3 + dt * c3), eta, model, xp)
+    sixth = dt / 6.0
+    return (
+        x0 + sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
+        x1 + sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+        x2 + sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
+        x3 + sixth * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
     )
 
 

@@ -43,7 +43,9 @@ _EVENT_REASONS = {
     "pullup": ("exit", "crash", "skip-out"),
     "cruise": ("cruise", "crash", "skip-out"),
 }
-_TARGET_ITERATIONS = 3  # warm-started Newton steps for the cruise target in the observation
+# Warm-started Newton steps for the cruise target in the observation: the speed changes by a few
+# m/s per step and ln(rho) is linear in h (exponential model), so one step is converged.
+_TARGET_ITERATIONS = 1
 
 
 def make_config(
@@ -106,6 +108,16 @@ def _entry_from_options(
         return float(h), float(v), float(g), float(hf)
     shape = (n,)
     return tuple(np.broadcast_to(np.asarray(x, dtype=float), shape).copy() for x in (h, v, g, hf))
+
+
+def _scalar_action(action: Any) -> float:
+    """The single env's action as a float in [-1, 1] (fast path for the usual (1,) array)."""
+    if isinstance(action, np.ndarray) and action.shape == (1,):
+        a = float(action[0])
+        if not math.isfinite(a):
+            raise ValueError(f"action must be finite, got {action!r}")
+        return min(max(a, -1.0), 1.0)
+    return float(_check_actions(action, None)[0])
 
 
 def _check_actions(action: Any, n: int | None) -> np.ndarray:
@@ -200,7 +212,7 @@ class AeroassistEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset() first")
-        a = float(_check_actions(action, None)[0])
+        a = _scalar_action(action)
         cfg, model = self.config, self.truth_model
         eta = a * model.vehicle.eta_max
         self._max_abs_eta = max(self._max_abs_eta, abs(eta))
@@ -535,10 +547,17 @@ class AeroassistVectorEnv(VectorEnv):
             if not active.any():
                 break
             new = rk4_step(state, eta, self._dt, model, np)
-            finite = np.logical_and.reduce([np.isfinite(x) for x in new])
+            finite = np.isfinite(new[1] + new[2] + new[3])  # one check: NaN/inf propagate
             broke = active & ~finite
             reason[broke] = REASON_CODE["crash"]
             ev_new = event_values(new, cfg, self._exit_altitude)
+            fired_any = np.zeros(n, dtype=bool)
+            for i in range(3):
+                fired_any |= (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
+            if active.all() and finite.all() and not fired_any.any():  # the common case
+                self._time_s += self._dt
+                state, ev_prev = new, ev_new
+                continue
             best_tau = np.full(n, np.inf)
             best_state = tuple(x.copy() for x in new)
             for i, code in enumerate(self._reason_codes):

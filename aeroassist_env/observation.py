@@ -49,6 +49,9 @@ TIME_SCALE_S = 500.0
 # validates its configuration so that every reachable state maps inside.
 OBS_LOW = np.array([-3.0, -4.0, -16.0, -3.0, 0.0], dtype=np.float32)
 OBS_HIGH = np.array([3.0, 4.0, 16.0, 3.0, 10.0], dtype=np.float32)
+_LOW_LIST = [float(x) for x in OBS_LOW]
+_HIGH_LIST = [float(x) for x in OBS_HIGH]
+_SCALAR = (float, int)
 
 
 class ObservedState(NamedTuple):
@@ -72,11 +75,22 @@ def encode_observation(
         (target_altitude_m - ALTITUDE_REF_M) / ALTITUDE_SCALE_M,
         time_s / TIME_SCALE_S,
     )
-    if all(isinstance(v, float | int) for v in values):  # scalar env hot path
+    a, b, c, d, e = values
+    if (
+        isinstance(a, _SCALAR)
+        and isinstance(b, _SCALAR)
+        and isinstance(c, _SCALAR)
+        and isinstance(d, _SCALAR)
+        and isinstance(e, _SCALAR)
+    ):  # scalar env hot path: avoid numpy calls where possible
         obs = np.array(values, dtype=np.float32)
-    else:
-        obs = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values)), -1)
-        obs = obs.astype(np.float32)
+        lo, hi = _LOW_LIST, _HIGH_LIST
+        inside = lo[0] <= a <= hi[0] and lo[1] <= b <= hi[1] and lo[2] <= c <= hi[2]
+        if inside and lo[3] <= d <= hi[3] and lo[4] <= e <= hi[4]:
+            return obs
+        return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
+    obs = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values)), -1)
+    obs = obs.astype(np.float32)
     return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from types import ModuleType
 from typing import Any
 
@@ -251,12 +252,12 @@ class Vehicle:
     def __post_init__(self) -> None:
         _check_positive(self, "mass_per_area_kgpm2", "cd0", "ld_max", "eta_max")
 
-    @property
+    @cached_property  # cached: the equations of motion read it at every evaluation
     def k_induced(self) -> float:
         """K of C_D = C_D0 + K C_L^2, from (L/D)max = 1 / (2 sqrt(K C_D0))."""
         return 1.0 / (4.0 * self.cd0 * self.ld_max**2)
 
-    @property
+    @cached_property
     def cl_star(self) -> float:
         """C_L* = sqrt(C_D0 / K), the lift coefficient of maximum L/D."""
         return math.sqrt(self.cd0 / self.k_induced)

@@ -210,11 +210,18 @@ def validate_entry(
     """Raise ValueError naming the field and its allowed range if an entry condition is invalid."""
 
     def check(name: str, value: Any, lo: float, hi: float, open_lo: bool, open_hi: bool) -> None:
-        arr = np.asarray(value, dtype=float) if _is_number_like(value) else None
-        if arr is None or not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be a finite number, got {value!r}")
-        bad = (arr <= lo if open_lo else arr < lo) | (arr >= hi if open_hi else arr > hi)
-        if np.any(bad):
+        if isinstance(value, float) and math.isfinite(value):  # scalar env's fast path
+            bad = (value <= lo if open_lo else value < lo) or (
+                value >= hi if open_hi else value > hi
+            )
+        else:
+            arr = np.asarray(value, dtype=float) if _is_number_like(value) else None
+            if arr is None or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+            bad = np.any(
+                (arr <= lo if open_lo else arr < lo) | (arr >= hi if open_hi else arr > hi)
+            )
+        if bad:
             lb = "(" if open_lo else "["
             rb = ")" if open_hi else "]"
             raise ValueError(f"{name} must be in {lb}{lo:g}, {hi:g}{rb}, got {value!r}")
@@ -270,10 +277,13 @@ def cruise_altitude_m(
 
     for _ in range(iterations):
         f0 = f(h)
-        slope = (f(h + dh) - f0) / dh
-        h = h - f0 / slope
-        if xp is math and not math.isfinite(h):
-            return math.nan
+        step = f0 / ((f(h + dh) - f0) / dh)
+        h = h - step
+        if xp is math:  # floats: stop when converged (arrays take the fixed count)
+            if not math.isfinite(h):
+                return math.nan
+            if abs(step) < 1e-6:
+                break
     return h
 
 
