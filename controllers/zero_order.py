@@ -1,0 +1,646 @@
+"""Zero-order feedback guidance laws of the paper: pull-up (17b)/(18)/(21), cruise (28)/(29).
+
+Notation (eq. 2): u = ln(V / sqrt(mu/R_e)), delta = exp(-beta h), z the non-dimensional
+independent variable (dz = -d delta / gamma), A1, A2, epsilon from the *nominal* exponential
+model (:func:`aeroassist_env.params.nondimensional`).  eta is the normalized lift coefficient
+C_L / C_L*; :class:`controllers.base.GuidancePolicy` clips it to the vehicle's eta_max.
+
+The math is written as pure functions that accept floats or numpy arrays (only +, -, *, / and
+an ``xp.sqrt``), so the same code serves a single observation (Python floats, fast) and a
+batch from the vector env (numpy, vectorized).  The glue is :class:`RootTracker` (the
+Appendix's z_f tracking, per batch slot) and the two policy classes.
+
+Deviations from the printed equations (each covered by ``tests/test_zero_order.py``):
+
+* Cubic (29), coefficient C1: the print has ``-6 delta / A1``; re-deriving the cubic from (23),
+  (26a), (26c), (27) gives ``-6 delta / A2`` (``NOTES.md`` item 2).  We use the derived form;
+  the test re-derives both polynomials with sympy.
+* Pull-up, the switch from (17b) to (21): the paper gives no threshold, and (21),
+  eta = A2 z_f / (2 gamma), is singular at gamma = 0.  We use (21) only where
+  ``gamma > 0`` and ``k = A2 z_f / gamma < SWITCH_K`` (= 0.25).  On the root of (18) the exact
+  law is eta = (sqrt(1 + k^2) - 1) / k = k/2 - k^3/8 + ..., so the jump at the switch is
+  relative ~ k^2/4 = 1.6 % of an eta of ~0.12 (~0.002 absolute); below the threshold (17b)'s
+  numerator is a cancellation of order k^2/6 < 1 %, which amplifies the Newton-tracking error of
+  z_f by > 100.  (21) is never evaluated near its own singularity: gamma > A2 z_f / 0.25 > 0.
+* Pull-up root admissibility: (18) factors as phi(z) psi(z) with
+  phi = 3 Dd + 2 gamma z + z sqrt(gamma^2 + A2^2 z^2) (Dd = delta_f - delta) and psi the same
+  with the sign of the square root flipped.  Roots of phi give eta > 0 and a zero-order arrival
+  at delta_f *climbing* (gamma_f = (gamma + sqrt(...)) / 2 >= 0, eq. 19); roots of psi arrive
+  descending (gamma_f <= 0), which is not an exit.  We admit only phi-roots ("exit-climbing",
+  test ``3 Dd + 2 gamma z_f <= 0``), then apply the Appendix's least-cost rule among them.  At
+  the paper's entry points there is a single positive root and the rule changes nothing.
+* Root monitoring: the Appendix tracks the root by one Newton step per call and re-solves when
+  the signs of F' or F'' differ from their initial values.  For the pull-up the F'' test raises
+  false alarms (F'' > 0 at entry, < 0 near the exit on the same, correct root: ``NOTES.md``
+  item 5), so we monitor F' and the exit-climbing branch instead.  The cruise keeps F' and F''.
+  On a failed check (or a non-positive / non-finite Newton iterate) the polynomial is re-solved
+  and the admissible root *nearest the previous z_f* is taken (continuity with the past).
+* Fallbacks (never NaN, never an exception in flight): pull-up at or above the exit altitude
+  and not descending -> eta = 0 (maneuver complete; also the limit of (21)); no admissible root
+  -> eta = 1 below the exit altitude (max-L/D pull-up) or 0 above it.  Cruise without a positive
+  root of (29) -> eta = -1 (the cruise command, eta_f = -1 of section "Guidance to an optimal
+  cruise altitude").
+* The cruise cubic uses the approximate terminal constraint (23) as the paper does; the env
+  scores the exact (22b).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from aeroassist_env.observation import (
+    ALTITUDE_REF_M,
+    ALTITUDE_SCALE_M,
+    FPA_SCALE_RAD,
+    TIME_SCALE_S,
+    VELOCITY_REF_MPS,
+    VELOCITY_SCALE_MPS,
+    ObservedState,
+)
+from aeroassist_env.params import Model, NonDimensional, nondimensional
+from controllers.base import GuidancePolicy, env_nominal
+
+__all__ = [
+    "SWITCH_K",
+    "quartic_coefficients",
+    "cubic_coefficients",
+    "polyval3",
+    "positive_real_roots",
+    "pullup_exit_climbing",
+    "pullup_cost",
+    "cruise_cost",
+    "pullup_eta_17b",
+    "pullup_eta_21",
+    "pullup_eta_on_root",
+    "pullup_command",
+    "cruise_eta_28",
+    "pullup_open_loop",
+    "cruise_open_loop",
+    "cruise_multipliers",
+    "RootTracker",
+    "ZeroOrderPullUp",
+    "ZeroOrderCruise",
+    "make_policy",
+    "fast_decode",
+]
+
+SWITCH_K = 0.25
+"""Switch from (17b) to (21) when gamma > 0 and A2 z_f / gamma < SWITCH_K (see module doc)."""
+
+FALLBACK_PULLUP_BELOW = 1.0
+FALLBACK_PULLUP_ABOVE = 0.0
+FALLBACK_CRUISE = -1.0
+
+
+# --------------------------------------------------------------------------------------------
+# Polynomials (18) and (29)
+# --------------------------------------------------------------------------------------------
+def quartic_coefficients(gamma: Any, ddelta: Any, A2: float) -> tuple[Any, ...]:
+    """Coefficients (leading first) of the pull-up quartic (18) in z_f.
+
+    z_f^4 - (3/A2^2) [ (gamma z_f)^2 + 4 (delta_f - delta) gamma z_f + 3 (delta_f - delta)^2 ] = 0
+
+    Parameters
+    ----------
+    gamma : float or array
+        Current flight-path angle [rad].
+    ddelta : float or array
+        delta_f - delta (target minus current non-dimensional density).
+    A2 : float
+        Lift constant of eq. (2).
+    """
+    k = 3.0 / (A2 * A2)
+    return (
+        1.0,
+        0.0 * gamma,
+        -k * gamma * gamma,
+        -4.0 * k * ddelta * gamma,
+        -3.0 * k * ddelta * ddelta,
+    )
+
+
+def cubic_coefficients(u: Any, gamma: Any, delta: Any, nd: NonDimensional) -> tuple[Any, ...]:
+    """Coefficients (1, C2, C1, C0) of the cruise cubic (29), with C1 as re-derived.
+
+    C2 = 2 gamma / A2 - 16 A1 eps / A2^2
+    C1 = -6 delta / A2 + 12 eps [u + 2 A1 gamma / (3 A2)] / A2^2   (print: -6 delta / A1)
+    C0 = -16 A1 eps gamma^2 / A2^4
+    """
+    A1, A2, eps = nd.A1, nd.A2, nd.epsilon
+    c2 = 2.0 * gamma / A2 - 16.0 * A1 * eps / (A2 * A2)
+    c1 = -6.0 * delta / A2 + 12.0 * eps * (u + 2.0 * A1 * gamma / (3.0 * A2)) / (A2 * A2)
+    c0 = -16.0 * A1 * eps * gamma * gamma / A2**4
+    return (1.0, c2, c1, c0)
+
+
+def polyval3(coeffs: tuple[Any, ...], z: Any) -> tuple[Any, Any, Any]:
+    """(F, F', F'') of a polynomial (leading coefficient first) at z, by Horner's scheme."""
+    f = coeffs[0] + 0.0 * z
+    d1 = 0.0 * z
+    d2 = 0.0 * z
+    for c in coeffs[1:]:
+        d2 = d2 * z + 2.0 * d1
+        d1 = d1 * z + f
+        f = f * z + c
+    return f, d1, d2
+
+
+def positive_real_roots(coeffs: tuple[Any, ...]) -> np.ndarray:
+    """All positive real roots of a batch of monic polynomials, shape (n, degree), NaN-padded.
+
+    Eigenvalues of the companion matrix of the polynomial rescaled by the Fujiwara bound
+    sigma = max_k |c_k|^(1/k) (so all scaled coefficients are <= 1), then two Newton polishing
+    steps.  Numerically-zero roots (< 1e-9 sigma, e.g. the double root at 0 of (18) at
+    delta = delta_f) are not positive.
+    """
+    c = np.broadcast_arrays(*(np.asarray(ci, dtype=float).reshape(-1) for ci in coeffs[1:]))
+    deg = len(c)
+    n = c[0].shape[0]
+    sigma = np.zeros(n)
+    for k, ck in enumerate(c, start=1):
+        sigma = np.maximum(sigma, np.abs(ck) ** (1.0 / k))
+    sigma = np.where(sigma > 0, sigma, 1.0)
+    a = np.stack([ck / sigma**k for k, ck in enumerate(c, start=1)], axis=-1)  # (n, deg)
+    comp = np.zeros((n, deg, deg))
+    comp[:, 0, :] = -a
+    comp[:, np.arange(1, deg), np.arange(0, deg - 1)] = 1.0
+    ev = np.linalg.eigvals(comp)
+    y = ev.real.copy()
+    real = np.abs(ev.imag) <= 1e-6 * np.maximum(1.0, np.abs(ev))
+    scaled = (1.0,) + tuple(a[:, k, None] for k in range(deg))
+    for _ in range(2):
+        f, d1, _ = polyval3(scaled, y)
+        step = np.where(np.abs(d1) > 1e-300, f / np.where(d1 == 0, 1.0, d1), 0.0)
+        y = np.where(real & (np.abs(step) < 0.1 * np.maximum(np.abs(y), 1e-12)), y - step, y)
+    ok = real & (y > 1e-9) & np.isfinite(y)
+    z = np.where(ok, y * sigma[:, None], np.nan)
+    return np.sort(z, axis=1)  # NaNs last
+
+
+# --------------------------------------------------------------------------------------------
+# Pull-up: commands (17b), (21), predicted cost, open-loop solution (14)
+# --------------------------------------------------------------------------------------------
+def pullup_exit_climbing(gamma: Any, ddelta: Any, zf: Any) -> Any:
+    """True where z_f is a root of the exit-climbing factor phi of (18): 3 Dd + 2 gamma z_f <= 0.
+
+    On phi's roots 3 Dd + 2 gamma z_f = -z_f sqrt(gamma^2 + A2^2 z_f^2) < 0 and the zero-order
+    final flight-path angle (19) is >= 0; on psi's roots the expression is > 0.
+    """
+    return 3.0 * ddelta + 2.0 * gamma * zf <= 0.0
+
+
+def pullup_eta_17b(gamma: Any, ddelta: Any, zf: Any, A2: float) -> Any:
+    """Eq. (17b): eta0 = -3 (delta_f - delta + gamma z_f) / (A2 z_f^2)."""
+    return -3.0 * (ddelta + gamma * zf) / (A2 * zf * zf)
+
+
+def pullup_eta_21(gamma: Any, zf: Any, A2: float) -> Any:
+    """Eq. (21), the z_f -> 0 limit of (17b): eta0 = A2 z_f / (2 gamma) (singular at gamma = 0)."""
+    return A2 * zf / (2.0 * gamma)
+
+
+def pullup_eta_on_root(gamma: Any, zf: Any, A2: float, xp: ModuleType = math) -> Any:
+    """(17b) evaluated on an exit-climbing root of (18), in a form free of cancellation.
+
+    On phi(z_f) = 0, delta_f - delta + gamma z_f = (z_f/3)(gamma - s), s = sqrt(gamma^2 +
+    A2^2 z_f^2), so (17b) = (s - gamma)/(A2 z_f) = A2 z_f / (gamma + s): finite at gamma = 0
+    (= 1) and -> (21) as A2 z_f / gamma -> 0 for gamma > 0.  Used for the open-loop solution
+    and the first-order law, whose partials need eta0 on the root manifold.
+    """
+    s = xp.sqrt(gamma * gamma + A2 * A2 * zf * zf)
+    return A2 * zf / (gamma + s)
+
+
+def pullup_command(gamma: Any, ddelta: Any, zf: Any, A2: float, switch_k: float = SWITCH_K) -> Any:
+    """Zero-order pull-up command: (17b), or (21) near the exit (gamma > 0, A2 z_f < k gamma)."""
+    if isinstance(zf, float):
+        if gamma > 0.0 and A2 * zf < switch_k * gamma:
+            return pullup_eta_21(gamma, zf, A2)
+        return pullup_eta_17b(gamma, ddelta, zf, A2)
+    near = (gamma > 0.0) & (A2 * zf < switch_k * gamma)
+    safe_g = np.where(near, gamma, 1.0)
+    return np.where(near, pullup_eta_21(safe_g, zf, A2), pullup_eta_17b(gamma, ddelta, zf, A2))
+
+
+def pullup_cost(gamma: Any, ddelta: Any, zf: Any, nd: NonDimensional) -> Any:
+    """Predicted cost -u_f + u of the zero-order pull-up to root z_f: A1 z_f (1 + eta0^2 / 3).
+
+    From (14a) with (16a): u_f = u - A1 z_f - (A2^2 / 12 A1)(lambda_delta/lambda_u)^2 z_f^3,
+    and eta(z) = eta0 (1 - z/z_f).
+    """
+    eta0 = pullup_eta_17b(gamma, ddelta, zf, nd.A2)
+    return nd.A1 * zf * (1.0 + eta0 * eta0 / 3.0)
+
+
+def pullup_open_loop(
+    z: Any, u: Any, gamma: Any, delta: Any, delta_f: Any, zf: Any, nd: NonDimensional
+) -> dict[str, Any]:
+    """Open-loop zero-order pull-up solution (14), (16), (17a) from the state (u, gamma, delta).
+
+    Returns u, gamma, delta, eta, lambda_u, lambda_gamma, lambda_delta at z (lambda_u = -1,
+    eq. 7a).  ``z`` broadcasts against the state.
+    """
+    A1, A2 = nd.A1, nd.A2
+    ld = 6.0 * A1 / A2**2 * (delta_f - delta + gamma * zf) / zf**3  # (16b) lambda_d / lambda_u
+    c = -ld * zf  # (16a) C / lambda_u
+    q = A2**2 / (4.0 * A1**2)
+    u0 = -A1 * (z + q * (ld**2 * z**3 / 3.0 + ld * c * z**2 + c**2 * z)) + u  # (14a)
+    g0 = A2**2 / (2.0 * A1) * (ld * z**2 / 2.0 + c * z) + gamma  # (14b)
+    d0 = -(A2**2) / (2.0 * A1) * (ld * z**3 / 6.0 + c * z**2 / 2.0) - gamma * z + delta  # (14c)
+    lam_u = -1.0
+    lam_g = lam_u * (ld * z + c)  # (14d)
+    eta = A2 / (2.0 * A1) * (ld * z + c)  # (15)
+    return {
+        "u": u0,
+        "gamma": g0,
+        "delta": d0,
+        "eta": eta,
+        "lambda_u": lam_u + 0.0 * z,
+        "lambda_gamma": lam_g,
+        "lambda_delta": lam_u * ld + 0.0 * z,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Cruise: command (28), multipliers (25)/(27), open-loop solution (26)
+# --------------------------------------------------------------------------------------------
+def cruise_eta_28(gamma: Any, zf: Any, A2: float) -> Any:
+    """Eq. (28): eta0 = 1 - 2 gamma / (A2 z_f)."""
+    return 1.0 - 2.0 * gamma / (A2 * zf)
+
+
+def cruise_multipliers(gamma: Any, zf: Any, nd: NonDimensional) -> tuple[Any, Any, Any]:
+    """(nu1, nu2, lambda_u) of eqs. (27) and (25): lambda_u = -1 - 2 eps nu1."""
+    A1, A2, eps = nd.A1, nd.A2, nd.epsilon
+    w = zf - gamma / A2
+    den = A2 * A2 * zf * zf - 8.0 * A1 * eps * w
+    nu1 = 4.0 * A1 * w / den
+    nu2 = 2.0 * A1 * A2 * zf * zf / den
+    return nu1, nu2, -1.0 - 2.0 * eps * nu1
+
+
+def cruise_cost(u: Any, gamma: Any, zf: Any, nd: NonDimensional) -> Any:
+    """Predicted cost -u_f + u of the zero-order cruise to root z_f (from 26a with 27, 28).
+
+    With g = gamma/A2: u_f = u - (A1/3)(4 z_f - 2 g + 4 g^2 / z_f).
+    """
+    g = gamma / nd.A2
+    return nd.A1 / 3.0 * (4.0 * zf - 2.0 * g + 4.0 * g * g / zf) + 0.0 * u
+
+
+def cruise_open_loop(
+    z: Any, u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional
+) -> dict[str, Any]:
+    """Open-loop zero-order cruise solution (26a-d) with (25), (27) from (u, gamma, delta)."""
+    A1, A2 = nd.A1, nd.A2
+    nu1, nu2, lam_u = cruise_multipliers(gamma, zf, nd)
+    k = A2**2 / (2.0 * A1 * lam_u)
+    u0 = (
+        -A1 * z
+        - A2**2
+        / (4.0 * A1 * lam_u**2)
+        * (
+            ((z - zf) ** 3 + zf**3) * nu1**2 * A2**2 / 3.0
+            + ((z - zf) ** 2 - zf**2) * nu1 * nu2 * A2
+            + nu2**2 * z
+        )
+        + u
+    )  # (26a)
+    g0 = k * (nu1 * A2 / 2.0 * z**2 + (nu2 - nu1 * A2 * zf) * z) + gamma  # (26b)
+    d0 = (
+        -k * (nu1 * A2 / 6.0 * z**3 + (nu2 - nu1 * A2 * zf) * z**2 / 2.0) - gamma * z + delta
+    )  # (26c)
+    lam_g = nu1 * A2 * (z - zf) + nu2  # (26d)
+    eta = A2 / (2.0 * A1) * lam_g / lam_u  # (11)
+    return {
+        "u": u0,
+        "gamma": g0,
+        "delta": d0,
+        "eta": eta,
+        "lambda_u": lam_u + 0.0 * z,
+        "lambda_gamma": lam_g,
+        "lambda_delta": nu1 * A2 + 0.0 * z,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# z_f tracking (Appendix), one per batch slot
+# --------------------------------------------------------------------------------------------
+def _sign(x: Any) -> Any:
+    if isinstance(x, float):
+        return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+    return np.sign(x)
+
+
+class RootTracker:
+    """Per-slot z_f tracking of the Appendix: full solve, then one Newton step per call.
+
+    Parameters
+    ----------
+    coeffs : callable
+        ``coeffs(ctx) -> tuple`` of polynomial coefficients (floats or arrays (n,)).
+    admissible : callable
+        ``admissible(z, ctx) -> bool array``: roots the law may use.
+    cost : callable
+        ``cost(z, ctx) -> array``: predicted cost -u_f (up to a constant) of root z.
+    monitor : callable
+        ``monitor(z, d1, d2, ctx, sign1, sign2) -> bool``: True while the tracked root is safe.
+        ``sign1``, ``sign2`` are the signs of F', F'' recorded when the root was chosen.
+
+    ``ctx`` is a dict of state arrays (or floats) built by the law.  State per slot: ``zf``
+    (NaN = none), ``sign1``, ``sign2``.  Counters ``n_solves``, ``n_resolves`` for diagnostics.
+    """
+
+    def __init__(
+        self,
+        coeffs: Callable[[dict], tuple],
+        admissible: Callable[[Any, dict], Any],
+        cost: Callable[[Any, dict], Any],
+        monitor: Callable[..., Any],
+    ) -> None:
+        self.coeffs, self.admissible, self.cost, self.monitor = coeffs, admissible, cost, monitor
+        self.zf = np.full(0, np.nan)
+        self.sign1 = np.zeros(0)
+        self.sign2 = np.zeros(0)
+        self.n_solves = 0
+        self.n_resolves = 0
+
+    def reset(self) -> None:
+        self.zf = np.full(0, np.nan)
+        self.sign1 = np.zeros(0)
+        self.sign2 = np.zeros(0)
+
+    def forget(self) -> None:
+        """Single-slot episode start: drop the tracked root."""
+        self._resize(1)
+        self.zf[0] = np.nan
+
+    def _resize(self, n: int) -> None:
+        if self.zf.shape[0] != n or self.sign1.shape[0] != n:
+            self.zf = np.full(n, np.nan)
+            self.sign1 = np.zeros(n)
+            self.sign2 = np.zeros(n)
+
+    def step_scalar(self, ctx: dict) -> float:
+        """One-slot update with Python floats (hot path); falls back to :meth:`step`."""
+        z = float(self.zf[0]) if self.zf.shape[0] == 1 else math.nan
+        if z == z:  # tracked
+            c = self.coeffs(ctx)
+            f, d1, d2 = polyval3(c, z)
+            if d1 != 0.0 and self.monitor(
+                z, d1, d2, ctx, float(self.sign1[0]), float(self.sign2[0])
+            ):
+                z1 = z - f / d1
+                if z1 > 0.0 and z1 < math.inf and self.admissible(z1, ctx):
+                    self.zf[0] = z1
+                    return z1
+        arr = {k: np.array([v], dtype=float) for k, v in ctx.items()}
+        return float(self.step(arr, np.zeros(1, dtype=bool))[0])
+
+    def step(self, ctx: dict, new: np.ndarray) -> np.ndarray:
+        """Vectorized update for all slots; ``new`` marks slots starting an episode."""
+        n = new.shape[0]
+        self._resize(n)
+        zf = self.zf
+        zf[new] = np.nan
+        c = self.coeffs(ctx)
+        tracked = np.isfinite(zf)
+        out = np.full(n, np.nan)
+        resolve = np.zeros(n, dtype=bool)
+        if tracked.any():
+            zt = np.where(tracked, zf, 1.0)
+            f, d1, d2 = polyval3(c, zt)
+            good = tracked & (d1 != 0.0)
+            good &= np.asarray(self.monitor(zt, d1, d2, ctx, self.sign1, self.sign2), dtype=bool)
+            z1 = zt - f / np.where(d1 != 0.0, d1, 1.0)
+            good &= np.isfinite(z1) & (z1 > 0.0)
+            good &= np.asarray(self.admissible(np.where(good, z1, 1.0), ctx), dtype=bool)
+            out = np.where(good, z1, out)
+            resolve = tracked & ~good
+        fresh = ~tracked
+        solve = fresh | resolve
+        if solve.any():
+            idx = np.flatnonzero(solve)
+            sub = {
+                k: (v[idx] if isinstance(v, np.ndarray) and v.shape == (n,) else v)
+                for k, v in ctx.items()
+            }
+            csub = tuple(
+                ci[idx] if isinstance(ci, np.ndarray) and ci.shape == (n,) else ci for ci in c
+            )
+            roots = positive_real_roots(csub)  # (m, deg)
+            m, deg = roots.shape
+            subx = {k: (v[:, None] if isinstance(v, np.ndarray) else v) for k, v in sub.items()}
+            rr = np.where(np.isfinite(roots), roots, 1.0)
+            ok = np.isfinite(roots) & np.asarray(self.admissible(rr, subx), dtype=bool)
+            cost = np.where(ok, self.cost(rr, subx), np.inf)
+            prev = zf[idx][:, None]
+            dist = np.where(ok, np.abs(rr - prev), np.inf)
+            # First solve: least predicted cost (Appendix); re-solve: continuity with the past.
+            key = np.where(np.isfinite(prev), dist, cost)
+            best = np.argmin(key, axis=1)
+            has = ok[np.arange(m), best]
+            zsel = np.where(has, rr[np.arange(m), best], np.nan)
+            out[idx] = zsel
+            _, s1, s2 = polyval3(csub, np.where(has, zsel, 1.0))
+            s1 = np.sign(s1)
+            s2 = np.sign(s2)
+            # Signs of F', F'' are recorded when a root is first chosen, kept through re-solves.
+            first = ~np.isfinite(zf[idx])
+            self.sign1[idx] = np.where(first, s1, self.sign1[idx])
+            self.sign2[idx] = np.where(first, s2, self.sign2[idx])
+            self.n_solves += int(fresh.sum())
+            self.n_resolves += int(resolve.sum())
+        self.zf = out
+        return out
+
+
+# --------------------------------------------------------------------------------------------
+# Policies
+# --------------------------------------------------------------------------------------------
+def fast_decode(obs: Any) -> tuple[float, float, float, float, float]:
+    """Single observation (5,) -> (h, V, gamma, h_target, t) as Python floats.
+
+    Same affine map as :func:`aeroassist_env.decode_observation` (its public constants),
+    without numpy scalar overhead; ``tests/test_zero_order.py`` checks the two agree.
+    """
+    o0, o1, o2, o3, o4 = (float(x) for x in obs)
+    return (
+        o0 * ALTITUDE_SCALE_M + ALTITUDE_REF_M,
+        o1 * VELOCITY_SCALE_MPS + VELOCITY_REF_MPS,
+        o2 * FPA_SCALE_RAD,
+        o3 * ALTITUDE_SCALE_M + ALTITUDE_REF_M,
+        o4 * TIME_SCALE_S,
+    )
+
+
+class _FastPolicy(GuidancePolicy):
+    """GuidancePolicy with a Python-float path for one observation (benchmark target 10 us)."""
+
+    def __init__(self, task: str, nominal: Model) -> None:
+        super().__init__(task, nominal)
+        self.nd = nondimensional(nominal)
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        """eta for one state (floats); default: the vectorized :meth:`command`."""
+        obs = ObservedState(*(np.array([x]) for x in (h, v, gamma, h_t, 0.0)))
+        return float(self.command(obs, np.array([new]))[0])
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        if isinstance(observation, np.ndarray) and observation.shape == (5,):
+            if not np.isfinite(observation).all():
+                raise ValueError("observation contains non-finite values")
+            h, v, gamma, h_t, t = fast_decode(observation)
+            new = t <= 0.0 or (
+                episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0])
+            )
+            eta = self.command_scalar(h, v, gamma, h_t, new)
+            if not (eta == eta):  # NaN guard, as the base class
+                eta = 0.0
+            a = min(max(eta / self.eta_max, -1.0), 1.0)
+            return np.array([a], dtype=np.float32), state
+        return super().predict(observation, state, episode_start, deterministic)
+
+
+class ZeroOrderPullUp(_FastPolicy):
+    """Zero-order pull-up law: (17b)/(21) with z_f from the quartic (18) tracked per slot.
+
+    Parameters
+    ----------
+    task : str
+        Must be ``"pullup"``.
+    nominal : Model
+        Nominal model (exponential atmosphere): A1, A2, beta from :func:`nondimensional`.
+    switch_k : float
+        Threshold k of the (17b) -> (21) switch, A2 z_f / gamma < k with gamma > 0.
+    """
+
+    name = "zero"
+
+    def __init__(self, task: str, nominal: Model, switch_k: float = SWITCH_K) -> None:
+        if task != "pullup":
+            raise ValueError(f"task must be 'pullup' for {type(self).__name__}, got {task!r}")
+        if not (isinstance(switch_k, int | float) and 0.0 <= switch_k <= 2.0):
+            raise ValueError(f"switch_k must be a number in [0, 2], got {switch_k!r}")
+        super().__init__(task, nominal)
+        self.switch_k = float(switch_k)
+        A2 = self.nd.A2
+        self.tracker = RootTracker(
+            coeffs=lambda c: quartic_coefficients(c["gamma"], c["ddelta"], A2),
+            admissible=lambda z, c: pullup_exit_climbing(c["gamma"], c["ddelta"], z),
+            cost=lambda z, c: pullup_cost(c["gamma"], c["ddelta"], z, self.nd),
+            monitor=lambda z, d1, d2, c, s1, s2: _sign(d1) == s1,
+        )
+
+    def reset(self) -> None:
+        self.tracker.reset()
+
+    def state_context(self, h: Any, gamma: Any, h_t: Any, xp: ModuleType) -> dict:
+        beta = self.nd.beta_per_m
+        delta = xp.exp(-beta * h)
+        return {"gamma": gamma, "delta": delta, "ddelta": xp.exp(-beta * h_t) - delta}
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        ctx = self.state_context(h, gamma, h_t, math)
+        if new:
+            self.tracker.forget()
+        dd = ctx["ddelta"]
+        if dd >= 0.0 and gamma >= 0.0:  # at/above the exit altitude, not descending: done
+            self.tracker.forget()
+            return FALLBACK_PULLUP_ABOVE
+        zf = self.tracker.step_scalar(ctx)
+        if not (zf == zf):
+            return FALLBACK_PULLUP_BELOW if dd < 0.0 else FALLBACK_PULLUP_ABOVE
+        return pullup_command(gamma, dd, zf, self.nd.A2, self.switch_k)
+
+    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
+        gamma = np.asarray(obs.fpa_rad, dtype=float)
+        ctx = self.state_context(
+            np.asarray(obs.altitude_m), gamma, np.asarray(obs.target_altitude_m), np
+        )
+        zf = self.tracker.step(ctx, np.asarray(new_episode, dtype=bool))
+        dd = ctx["ddelta"]
+        done = (dd >= 0.0) & (gamma >= 0.0)
+        ok = np.isfinite(zf) & ~done
+        eta = pullup_command(gamma, dd, np.where(ok, zf, 1.0), self.nd.A2, self.switch_k)
+        fb = np.where(dd < 0.0, FALLBACK_PULLUP_BELOW, FALLBACK_PULLUP_ABOVE)
+        eta = np.where(ok, eta, fb)
+        return np.where(done, FALLBACK_PULLUP_ABOVE, eta)
+
+
+class ZeroOrderCruise(_FastPolicy):
+    """Zero-order law for guidance to the optimal cruise altitude: (28), z_f from the cubic (29)."""
+
+    name = "zero"
+
+    def __init__(self, task: str, nominal: Model) -> None:
+        if task != "cruise":
+            raise ValueError(f"task must be 'cruise' for {type(self).__name__}, got {task!r}")
+        super().__init__(task, nominal)
+        nd = self.nd
+        self.tracker = RootTracker(
+            coeffs=lambda c: cubic_coefficients(c["u"], c["gamma"], c["delta"], nd),
+            admissible=lambda z, c: z > 0.0,
+            cost=lambda z, c: cruise_cost(c["u"], c["gamma"], z, nd),
+            monitor=lambda z, d1, d2, c, s1, s2: (_sign(d1) == s1) & (_sign(d2) == s2),
+        )
+
+    def reset(self) -> None:
+        self.tracker.reset()
+
+    def state_context(self, h: Any, v: Any, gamma: Any, xp: ModuleType) -> dict:
+        nd = self.nd
+        return {
+            "u": xp.log(v / nd.circular_velocity_mps),
+            "gamma": gamma,
+            "delta": xp.exp(-nd.beta_per_m * h),
+        }
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        if new:
+            self.tracker.forget()
+        if v <= 0.0:
+            return FALLBACK_CRUISE
+        zf = self.tracker.step_scalar(self.state_context(h, v, gamma, math))
+        if not (zf == zf):
+            return FALLBACK_CRUISE
+        return cruise_eta_28(gamma, zf, self.nd.A2)
+
+    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
+        v = np.maximum(np.asarray(obs.velocity_mps, dtype=float), 1e-3)
+        gamma = np.asarray(obs.fpa_rad, dtype=float)
+        ctx = self.state_context(np.asarray(obs.altitude_m, dtype=float), v, gamma, np)
+        zf = self.tracker.step(ctx, np.asarray(new_episode, dtype=bool))
+        ok = np.isfinite(zf)
+        return np.where(
+            ok, cruise_eta_28(gamma, np.where(ok, zf, 1.0), self.nd.A2), FALLBACK_CRUISE
+        )
+
+
+def make_policy(
+    task: str, env: Any = None, nominal: Model | None = None, **kwargs: Any
+) -> GuidancePolicy:
+    """The zero-order law for ``task`` ("pullup" | "cruise") built on ``env``'s nominal model."""
+    if nominal is None:
+        if env is None:
+            nominal = Model()
+        else:
+            env_task, nominal = env_nominal(env)
+            if env_task != task:
+                raise ValueError(f"task {task!r} does not match the env's task {env_task!r}")
+    if task == "pullup":
+        return ZeroOrderPullUp(task, nominal, **kwargs)
+    if task == "cruise":
+        return ZeroOrderCruise(task, nominal, **kwargs)
+    raise ValueError(f"task must be 'pullup' or 'cruise', got {task!r}")
