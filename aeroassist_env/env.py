@@ -154,6 +154,12 @@ class AeroassistEnv(gym.Env):
         self.task = self.config.task
         self.nominal_model = self.config.nominal
         self.truth_model = self.config.truth_model
+        for name, model in (("nominal", self.nominal_model), ("truth", self.truth_model)):
+            if model.batch_size is not None:
+                raise ValueError(
+                    f"EnvConfig.{name} has per-sub-env parameter arrays: only the vector env "
+                    "accepts those; the scalar env needs scalar parameters"
+                )
         self.render_mode = render_mode
         self.observation_space = _observation_space()
         self.action_space = _action_space()
@@ -440,6 +446,10 @@ class AeroassistVectorEnv(VectorEnv):
     it gives the scalar env's trajectories.  ``reset(options=...)`` takes the scalar env's keys
     with scalar or shape-``(num_envs,)`` values.  ``info`` holds arrays, with Gymnasium's
     ``_key`` masks for the end-of-episode keys (flat, and ``residuals`` nested).
+
+    A dispersed truth: any float parameter of ``config.truth`` may be a 1-D array of length
+    ``num_envs`` (e.g. ``Vehicle(ld_max=np.array([...]))``), one value per sub-env, kept by the
+    sub-env across autoresets.  The nominal model stays scalar.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -463,6 +473,15 @@ class AeroassistVectorEnv(VectorEnv):
         self.task = self.config.task
         self.nominal_model = self.config.nominal
         self.truth_model = self.config.truth_model
+        if self.nominal_model.batch_size is not None:
+            raise ValueError(
+                "EnvConfig.nominal must have scalar parameters (it is what guidance knows)"
+            )
+        if self.truth_model.batch_size not in (None, num_envs):
+            raise ValueError(
+                f"EnvConfig.truth parameter arrays must have length num_envs={num_envs}, "
+                f"got {self.truth_model.batch_size}"
+            )
         self.num_envs = num_envs
         self.render_mode = None
         self.single_observation_space = _observation_space()
@@ -570,7 +589,7 @@ class AeroassistVectorEnv(VectorEnv):
                     return event_values(s, cfg, self._exit_altitude[idx])[i]
 
                 sub = tuple(x[idx] for x in state)
-                tau, located = locate_crossing(sub, eta[idx], self._dt, event, model)
+                tau, located = locate_crossing(sub, eta[idx], self._dt, event, model.take(idx))
                 better = tau < best_tau[idx]
                 sel = idx[better]
                 best_tau[sel] = tau[better]
@@ -614,6 +633,7 @@ class AeroassistVectorEnv(VectorEnv):
             self.config,
             self._entry_velocity[idx],
             self._exit_altitude[idx],
+            self.truth_model.take(idx),
         )
         n = self.num_envs
 

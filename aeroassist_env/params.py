@@ -35,14 +35,40 @@ __all__ = [
 
 
 def _check_positive(obj: object, *names: str, allow_zero: bool = False) -> None:
+    """Each named field must be a finite number (or numpy array of them) > 0 (>= 0)."""
     for name in names:
         value = getattr(obj, name)
-        ok = isinstance(value, int | float) and math.isfinite(value)
-        if not (ok and (value >= 0 if allow_zero else value > 0)):
+        if isinstance(value, np.ndarray):
+            ok = value.ndim == 1 and value.dtype.kind == "f" and bool(np.all(np.isfinite(value)))
+            ok = ok and bool(np.all(value >= 0 if allow_zero else value > 0))
+        else:
+            ok = isinstance(value, int | float) and math.isfinite(value)
+            ok = ok and (value >= 0 if allow_zero else value > 0)
+        if not ok:
             bound = ">= 0" if allow_zero else "> 0"
             raise ValueError(
-                f"{type(obj).__name__}.{name} must be a finite number {bound}, got {value!r}"
+                f"{type(obj).__name__}.{name} must be a finite number {bound} (or a 1-D float "
+                f"array of them, one per vector sub-env), got {value!r}"
             )
+
+
+def _take(obj: Any, idx: np.ndarray) -> Any:
+    """``obj`` with every 1-D array field replaced by ``field[idx]`` (dataclasses, recursively)."""
+    if isinstance(obj, np.ndarray):
+        return obj[idx]
+    if hasattr(obj, "__dataclass_fields__"):
+        changes = {k: _take(getattr(obj, k), idx) for k in obj.__dataclass_fields__}
+        changed = {k: v for k, v in changes.items() if v is not getattr(obj, k)}
+        return replace(obj, **changed) if changed else obj
+    return obj
+
+
+def _array_lengths(obj: Any) -> set[int]:
+    if isinstance(obj, np.ndarray):
+        return {obj.shape[0]}
+    if hasattr(obj, "__dataclass_fields__"):
+        return set().union(*(_array_lengths(getattr(obj, k)) for k in obj.__dataclass_fields__))
+    return set()
 
 
 @dataclass(frozen=True)
@@ -253,14 +279,14 @@ class Vehicle:
         _check_positive(self, "mass_per_area_kgpm2", "cd0", "ld_max", "eta_max")
 
     @cached_property  # cached: the equations of motion read it at every evaluation
-    def k_induced(self) -> float:
+    def k_induced(self) -> Any:
         """K of C_D = C_D0 + K C_L^2, from (L/D)max = 1 / (2 sqrt(K C_D0))."""
         return 1.0 / (4.0 * self.cd0 * self.ld_max**2)
 
     @cached_property
-    def cl_star(self) -> float:
-        """C_L* = sqrt(C_D0 / K), the lift coefficient of maximum L/D."""
-        return math.sqrt(self.cd0 / self.k_induced)
+    def cl_star(self) -> Any:
+        """C_L* = sqrt(C_D0 / K) = 2 C_D0 (L/D)max, the lift coefficient of maximum L/D."""
+        return 2.0 * self.cd0 * self.ld_max
 
 
 @dataclass(frozen=True)
@@ -274,6 +300,22 @@ class Model:
     def with_(self, **changes: Any) -> Model:
         """A copy with some fields replaced (frozen dataclass convenience)."""
         return replace(self, **changes)
+
+    @property
+    def batch_size(self) -> int | None:
+        """Length of the per-sub-env parameter arrays (a dispersed truth), None if all scalar.
+
+        Any float field may be a 1-D array with one value per vector sub-env: :func:`eom`
+        broadcasts it, which is how a Monte Carlo flies N different truths in one vector env.
+        """
+        lengths = _array_lengths(self)
+        if len(lengths) > 1:
+            raise ValueError(f"Model parameter arrays must share one length, got {sorted(lengths)}")
+        return lengths.pop() if lengths else None
+
+    def take(self, idx: np.ndarray) -> Model:
+        """The model restricted to sub-envs ``idx`` (identity for scalar parameters)."""
+        return _take(self, idx)
 
 
 @dataclass(frozen=True)

@@ -306,6 +306,7 @@ def score_terminal(
     cfg: EnvConfig,
     entry_velocity_mps: np.ndarray,
     exit_altitude_m: np.ndarray,
+    truth: Model | None = None,
 ) -> dict[str, np.ndarray]:
     """Terminal residuals, success and penalty (in m/s) for a batch of finished episodes.
 
@@ -317,6 +318,9 @@ def score_terminal(
         Normalized lift coefficient applied at the end.
     reason : array of int (n,)
         Codes into :data:`REASONS`.
+    truth : Model, optional
+        The simulated model for these episodes (default ``cfg.truth_model``; pass the
+        sub-env subset of a dispersed truth).
 
     Returns
     -------
@@ -336,7 +340,7 @@ def score_terminal(
         out["final_fpa_rad"] = gamma
         success = reason == REASON_CODE["exit"]
     else:
-        truth = cfg.truth_model
+        truth = cfg.truth_model if truth is None else truth
         veh, pl = truth.vehicle, truth.planet
         r = pl.radius_m + h
         lift_max = 0.5 * truth.atmosphere.density(h, np) * v * veh.cl_star / veh.mass_per_area_kgpm2

@@ -578,3 +578,38 @@ def test_paper_constants() -> None:
     assert cl / (m.vehicle.cd0 + m.vehicle.k_induced * cl**2) == pytest.approx(1.67)
     assert nd.epsilon == pytest.approx(7000.0 / 6.378137e6)
     assert nd.A2 / nd.A1 == pytest.approx(cl / 0.1)
+
+
+def test_vector_env_dispersed_truth_matches_scalar_envs() -> None:
+    """Per-sub-env truth parameters (a Monte Carlo in one vector env) equal separate scalar envs."""
+    ld = np.array([1.5, 1.67, 1.8])
+    rho = np.array([0.9, 1.0, 1.2])
+    truth = Model(vehicle=Vehicle(ld_max=ld), atmosphere=ExponentialAtmosphere(density_scale=rho))
+    cfg = EnvConfig(task="cruise", truth=truth)
+    venv = aeroassist_env.AeroassistCruiseVectorEnv(num_envs=3, config=cfg)
+    vobs, _ = venv.reset(options=PAPER_CRUISE)
+    finals = {}
+    while len(finals) < 3:
+        vobs, _, term, trunc, info = venv.step(gamma_law(vobs))
+        for i in np.flatnonzero(term | trunc):
+            finals.setdefault(
+                int(i),
+                (info["velocity_loss_mps"][i], info["residuals"]["cruise_altitude_error_m"][i]),
+            )
+    for i in range(3):
+        one = Model(
+            vehicle=Vehicle(ld_max=float(ld[i])),
+            atmosphere=ExponentialAtmosphere(density_scale=float(rho[i])),
+        )
+        _, info, _, _ = fly(
+            gym.make(IDS[1], config=EnvConfig(task="cruise", truth=one)), PAPER_CRUISE
+        )
+        assert finals[i][0] == pytest.approx(info["velocity_loss_mps"], rel=1e-9)
+        assert finals[i][1] == pytest.approx(
+            info["residuals"]["cruise_altitude_error_m"], rel=1e-6, abs=1e-6
+        )
+    assert len({round(f[0], 3) for f in finals.values()}) == 3
+    with pytest.raises(ValueError, match="num_envs"):
+        aeroassist_env.AeroassistCruiseVectorEnv(num_envs=4, config=cfg)
+    with pytest.raises(ValueError, match="scalar"):
+        gym.make(IDS[1], config=cfg)
