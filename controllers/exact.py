@@ -38,6 +38,7 @@ from __future__ import annotations
 import importlib
 import math
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
@@ -62,6 +63,8 @@ __all__ = [
     "ExactPolicy",
     "RecedingHorizonExactPolicy",
     "make_policy",
+    "replay",
+    "Guess",
     "scaled_rhs_function",
     "terminal_functions",
 ]
@@ -91,6 +94,11 @@ class SolverOptions:
         Lower bound on t_f [s]: excludes the trivial t_f = 0 pull-up (NOTES.md item 8).
     max_duration_s : float
         Upper bound on t_f [s].
+    cruise_first_crossing : bool
+        Cruise only: add the path constraint gamma <= 0 before t_f, so that t_f is the *first*
+        upward gamma = 0 crossing, the env's cruise termination event (NOTES.md item 7).  The
+        paper's problem (7b-c) has no such constraint: its optimum dives below the cruise
+        altitude and climbs back, reaching gamma = 0 from above at the cruise altitude.
     """
 
     max_iter: int = 300
@@ -98,6 +106,7 @@ class SolverOptions:
     tol: float = 1e-8
     min_duration_s: float = 5.0
     max_duration_s: float = 1500.0
+    cruise_first_crossing: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
@@ -238,10 +247,6 @@ class ExactSolution:
         tt = mid[..., None] + half[..., None] * x
         return 0.5 * np.sum(w * self.eta_at(tt), axis=-1)
 
-    def with_time_offset(self, offset_s: float) -> ExactSolution:
-        """Not a copy of the data: returns self (solutions are in their own time origin)."""
-        return self
-
 
 # --------------------------------------------------------------------------------------------
 # Symbolic pieces built from the one dynamics function
@@ -380,12 +385,12 @@ def _fallback_guesses(
     if task != "cruise":
         return []
     state = (0.0, entry[1], entry[2], entry[0])
-    out = [_cruise_pd_guess(state, model, cfg, period) for period in (150.0, 60.0)]
+    out = [_cruise_pd_guess(state, model, cfg, period) for period in (100.0, 60.0)]
     return [g for g in out if g is not None]
 
 
 def _cruise_pd_guess(
-    state: tuple, model: Model, cfg: EnvConfig, period_s: float = 100.0
+    state: tuple, model: Model, cfg: EnvConfig, period_s: float = 150.0
 ) -> Guess | None:
     """Cruise guess that reaches the cruise altitude: a critically damped altitude-hold law
     d gamma/dt = -(w^2 (h - h_c(V)) + 2 w V gamma) / V, inverted for eta through :func:`eom`
@@ -516,6 +521,9 @@ class _Transcription:
             self.c_terminal = [xf[1] == 0.0, psi(xf, off) == 0.0]
             for c in self.c_terminal:
                 op.subject_to(c)
+            if opts.cruise_first_crossing:
+                op.subject_to(x[1, :] <= 0.0)
+                op.subject_to(xm[1, :] <= 0.0)
         op.minimize(-xf[0])
         op.solver(
             "ipopt",
@@ -590,11 +598,6 @@ class _Transcription:
         t_f = big_t * T_SCALE_S
         t_nodes = tau * t_f
         # Feasibility check independent of IPOPT's own verdict.
-        g_viol = (
-            float(stats.get("iterations", {}).get("inf_pr", [np.nan])[-1])
-            if "iterations" in stats
-            else np.nan
-        )
         problems = []
         if self.task == "pullup":
             if abs(states[-1, 2] - hf) > 1.0:
@@ -616,7 +619,6 @@ class _Transcription:
             message = f"IPOPT failed: {status}" + (f"; {', '.join(problems)}" if problems else "")
         else:
             message = f"IPOPT reported {status} but constraints violated: {', '.join(problems)}"
-        del g_viol
         return ExactSolution(
             task=self.task,
             status=status,
@@ -743,9 +745,8 @@ def solve_exact(
     elif warm_start in ("simple", None):
         guess = simple_guess(task, entry, hf, model, cfg)
     else:
-        raise ValueError(
-            f"warm_start must be a Guess, an ExactSolution, 'auto', 'simple' or None, got {warm_start!r}"
-        )
+        allowed = "a Guess, an ExactSolution, 'auto', 'simple' or None"
+        raise ValueError(f"warm_start must be {allowed}, got {warm_start!r}")
     if guess is None:
         return _failure(
             task,
@@ -772,6 +773,28 @@ def solve_exact(
     return sol
 
 
+def replay(sol: ExactSolution, model: Model, control_dt_s: float = 1.0) -> np.ndarray:
+    """Fly ``sol`` open loop as the env does: eta held over each control interval at its mean
+    over that interval, one :func:`aeroassist_env.dynamics.rk4_step` per interval, the last
+    (partial) interval ending exactly at t_f.  Returns the (V, gamma, h) history on that grid
+    (times 0, dt, 2 dt, ..., t_f).  Unlike the env, it does not stop at an earlier event: this
+    is the consistency check for the cruise optimum, whose trajectory crosses gamma = 0 upward
+    at the bottom of its dive before reaching the cruise point (the env ends the episode there).
+    """
+    if sol.t_s.size == 0:
+        raise ValueError("solution holds no trajectory")
+    h, v, g = sol.entry
+    state = (0.0, v, g, h)
+    edges = np.arange(0.0, sol.t_f_s, control_dt_s)
+    edges = np.append(edges, sol.t_f_s)
+    rows = [(v, g, h)]
+    for t0, t1 in zip(edges[:-1], edges[1:], strict=True):
+        eta = float(sol.mean_eta(np.array(t0), np.array(t1)))
+        state = rk4_step(state, eta, float(t1 - t0), model, math)
+        rows.append((state[1], state[2], state[3]))
+    return np.array(rows)
+
+
 # --------------------------------------------------------------------------------------------
 # Policies
 # --------------------------------------------------------------------------------------------
@@ -784,8 +807,8 @@ class ExactPolicy(GuidancePolicy):
     observed entry state with the *nominal* model (exit altitude from the observation's target
     for the pull-up) and then commands, at observed elapsed time t, the mean of eta(t) over
     [t, t + control_dt] (see the module docstring).  Solutions are cached per entry state.
-    A failed solve falls back to eta = 0... no: to the zero-order/simple guess's eta history,
-    and is recorded in ``self.failures``.
+    A failed solve (infeasible entry, IPOPT failure) is recorded in ``self.failures`` and
+    warned about; the policy then replays IPOPT's last iterate (eta = 0 if there is none).
 
     Parameters
     ----------
@@ -855,6 +878,11 @@ class ExactPolicy(GuidancePolicy):
         self.solve_times_s.append(sol.solve_time_s)
         if not sol.success:
             self.failures.append(sol)
+            warnings.warn(
+                f"exact solve failed for entry {sol.entry}: {sol.message}",
+                RuntimeWarning,
+                stacklevel=3,
+            )
         if warm is None:
             self._cache[key] = sol
         return sol
