@@ -572,7 +572,8 @@ class ZeroOrderPullUp(_FastPolicy):
         zf = self.tracker.step(ctx, np.asarray(new_episode, dtype=bool))
         dd = ctx["ddelta"]
         done = (dd >= 0.0) & (gamma >= 0.0)
-        ok = np.isfinite(zf) & ~done
+        zf = self.tracker.zf = np.where(done, np.nan, zf)  # finished slots: no root
+        ok = np.isfinite(zf)
         eta = pullup_command(gamma, dd, np.where(ok, zf, 1.0), self.nd.A2, self.switch_k)
         fb = np.where(dd < 0.0, FALLBACK_PULLUP_BELOW, FALLBACK_PULLUP_ABOVE)
         eta = np.where(ok, eta, fb)

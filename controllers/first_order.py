@@ -1,0 +1,362 @@
+"""First-order feedback guidance laws: eta = eta0 + eps eta1, eqs. (30)-(36).
+
+At each call the zero-order law (:mod:`controllers.zero_order`) gives eta0 and the tracked z_f.
+The first-order return function (35),
+
+    P1(x) = int_0^{z_f} [ -lambda_0u gamma0 e^{-2 u0} / delta0 + lambda_0gamma (1 - e^{-2 u0}) / delta0 ] dz,
+
+is integrated along the zero-order open-loop trajectory (14) / (26) started at the current
+state, and lambda_1 = dP1/dx (36) is obtained by forward-mode differentiation of the same
+quadrature (derivatives propagated analytically through every step, including z_f(x) by the
+implicit-function theorem on (18) / (29) and the dependence of eta0 and lambda_0u on z_f):
+this is (36) (the boundary term r1(z_f) dz_f/dx is the derivative of the upper limit).
+``tests/test_first_order.py`` checks lambda_1 against finite differences of P1.
+
+Implementation notes and deviations (each tested):
+
+* Quadrature: Gauss-Legendre in s = z / z_f on [0, 1] with :data:`N_NODES` nodes, chosen by the
+  convergence study of ``tests/test_first_order.py`` / ``controllers/reproduce.py``.
+* The open-loop trajectory is written with eta linear in z, eta(s) = eta0 + (eta_f - eta0) s,
+  eta_f = 0 (pull-up, lambda_gamma(z_f) = 0) or -1 (cruise).  This is algebraically (14) with
+  (16)/(17a) and (26) with (27)/(28); the tests compare it with the printed forms.  For the
+  pull-up, eta0 of the trajectory is (17b) on the root of (18) in its cancellation-free form
+  :func:`controllers.zero_order.pullup_eta_on_root`.
+* Eq. (30), eta1 = eta0 (lambda_1gamma / lambda_0gamma - lambda_1u / lambda_0u), divides by
+  lambda_0gamma, which -> 0 at the end of the pull-up.  With lambda_0gamma = (2 A1/A2) lambda_0u
+  eta0 (eq. 11) it is identically eta1 = A2 lambda_1gamma / (2 A1 lambda_0u) - eta0 lambda_1u /
+  lambda_0u, which we use (``NOTES.md`` item 6).
+* Fallback: where the zero-order law is on its fallback (no z_f) or the open-loop density
+  delta0(z) is not positive at every node (outside the laws' domain) eta1 = 0, i.e. the
+  zero-order command.  No limiter is applied to eps eta1 (the paper has none); the
+  GuidancePolicy clips eta to eta_max.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from aeroassist_env.observation import ObservedState
+from aeroassist_env.params import Model, NonDimensional
+from controllers.base import GuidancePolicy, env_nominal
+from controllers.zero_order import (
+    SWITCH_K,
+    ZeroOrderCruise,
+    ZeroOrderPullUp,
+    cruise_eta_28,
+    cubic_coefficients,
+    polyval3,
+    pullup_eta_on_root,
+    quartic_coefficients,
+)
+
+__all__ = [
+    "N_NODES",
+    "gauss_legendre_unit",
+    "first_order_quadrature",
+    "pullup_first_order",
+    "cruise_first_order",
+    "eta1_nonsingular",
+    "FirstOrderPullUp",
+    "FirstOrderCruise",
+    "make_policy",
+]
+
+N_NODES = 16
+"""Gauss-Legendre nodes on [0, z_f] (convergence study: see module doc and the tests)."""
+
+
+def gauss_legendre_unit(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1]."""
+    if not (isinstance(n, int) and 1 <= n <= 200):
+        raise ValueError(f"n_nodes must be an integer in [1, 200], got {n!r}")
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+def first_order_quadrature(
+    u: Any,
+    gamma: Any,
+    delta: Any,
+    zf: Any,
+    eta0: Any,
+    eta_f: float,
+    lam_u: Any,
+    tangents: dict[str, Any],
+    nd: NonDimensional,
+    nodes: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """P1 of eq. (35) and its derivatives along given tangent directions.
+
+    Parameters
+    ----------
+    u, gamma, delta, zf, eta0, lam_u : arrays (n,)
+        Current state, tracked z_f, zero-order eta0 (on the root) and lambda_0u.
+    eta_f : float
+        Zero-order terminal control: 0 (pull-up) or -1 (cruise).
+    tangents : dict
+        Arrays (k, n): derivatives of ``u, gamma, delta, zf, eta0, lam_u`` along k directions
+        in state space (keys ``"u", "gamma", "delta", "zf", "eta0", "lam_u"``).
+    nodes : (s, w)
+        Quadrature nodes and weights on [0, 1].
+
+    Returns
+    -------
+    P1 : array (n,)
+    dP1 : array (k, n)
+        Directional derivatives of P1.
+    min_delta0 : array (n,)
+        Smallest open-loop density over the nodes (domain check: must be > 0).
+    """
+    A1, A2 = nd.A1, nd.A2
+    c = 2.0 * A1 / A2
+    s, w = nodes
+    s2 = s * s
+    s3 = s2 * s
+    col = lambda x: np.asarray(x, dtype=float)[..., None]  # noqa: E731
+    u, g, d, z, e0, L = (col(x) for x in (u, gamma, delta, zf, eta0, lam_u))
+    tu, tg, td, tz, te, tL = (
+        col(tangents[k]) for k in ("u", "gamma", "delta", "zf", "eta0", "lam_u")
+    )
+    b = eta_f - e0
+    tb = -te
+    w1 = e0 * s + b * (0.5 * s2)
+    tw1 = te * (s - 0.5 * s2)
+    g0 = g + A2 * z * w1
+    tg0 = tg + A2 * (tz * w1 + z * tw1)
+    w2 = e0 * (0.5 * s2) + b * (s3 / 6.0)
+    tw2 = te * (0.5 * s2 - s3 / 6.0)
+    d0 = d - g * z * s - A2 * z * z * w2
+    td0 = td - s * (tg * z + g * tz) - A2 * (2.0 * z * tz * w2 + z * z * tw2)
+    w3 = e0 * e0 * s + e0 * b * s2 + b * b * (s3 / 3.0)
+    tw3 = 2.0 * e0 * te * s + (te * b + e0 * tb) * s2 + (2.0 / 3.0) * b * tb * s3
+    u0 = u - A1 * z * (s + w3)
+    tu0 = tu - A1 * (tz * (s + w3) + z * tw3)
+    eta = e0 + b * s
+    teta = te * (1.0 - s)
+    E = np.exp(-2.0 * u0)
+    tE = -2.0 * E * tu0
+    num = -g0 * E + c * eta * (1.0 - E)
+    tnum = -tg0 * E - g0 * tE + c * (teta * (1.0 - E) - eta * tE)
+    min_d0 = d0.min(axis=-1)
+    d0s = np.where(d0 > 0.0, d0, 1.0)
+    r = L * num / d0s
+    tr = (tL * num + L * tnum - r * td0) / d0s
+    I = r @ w  # noqa: E741
+    P1 = z[..., 0] * I
+    dP1 = tz[..., 0] * I + z[..., 0] * (tr @ w)
+    return P1, dP1, min_d0
+
+
+def eta1_nonsingular(eta0: Any, lam1_u: Any, lam1_g: Any, lam0_u: Any, nd: NonDimensional) -> Any:
+    """Eq. (30) without the division by lambda_0gamma (uses lambda_0gamma = (2A1/A2) lambda_0u eta0)."""
+    return nd.A2 * lam1_g / (2.0 * nd.A1 * lam0_u) - eta0 * lam1_u / lam0_u
+
+
+def pullup_first_order(
+    u: Any, gamma: Any, ddelta: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple
+) -> dict[str, np.ndarray]:
+    """P1, lambda_1u, lambda_1gamma (35)-(36) of the pull-up at states with tracked root z_f of (18).
+
+    z_f(x) enters through (18): dz_f/dgamma = -F_gamma / F_z, dz_f/du = 0 (18 has no u).
+    """
+    A2 = nd.A2
+    u, gamma, ddelta, delta, zf = (
+        np.asarray(x, dtype=float) for x in (u, gamma, ddelta, delta, zf)
+    )
+    k = 3.0 / (A2 * A2)
+    _, fz, _ = polyval3(quartic_coefficients(gamma, ddelta, A2), zf)
+    f_g = -k * (2.0 * gamma * zf * zf + 4.0 * ddelta * zf)
+    dz_g = -f_g / np.where(fz != 0.0, fz, 1.0)
+    s = np.sqrt(gamma * gamma + A2 * A2 * zf * zf)
+    eta0 = pullup_eta_on_root(gamma, zf, A2, np)
+    de_g = -eta0 / s + eta0 * gamma / (s * zf) * dz_g  # d eta0/d gamma along the root manifold
+    zero = np.zeros_like(gamma)
+    one = np.ones_like(gamma)
+    tang = {
+        "u": np.stack([one, zero]),
+        "gamma": np.stack([zero, one]),
+        "delta": np.stack([zero, zero]),
+        "zf": np.stack([zero, dz_g]),
+        "eta0": np.stack([zero, de_g]),
+        "lam_u": np.stack([zero, zero]),
+    }
+    lam_u = -one
+    P1, dP1, min_d0 = first_order_quadrature(u, gamma, delta, zf, eta0, 0.0, lam_u, tang, nd, nodes)
+    return {
+        "P1": P1,
+        "lambda1_u": dP1[0],
+        "lambda1_gamma": dP1[1],
+        "lambda0_u": lam_u,
+        "eta0": eta0,
+        "ok": (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & (fz != 0.0),
+    }
+
+
+def cruise_first_order(
+    u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple
+) -> dict[str, np.ndarray]:
+    """P1, lambda_1u, lambda_1gamma (35)-(36) of the cruise at states with tracked root z_f of (29).
+
+    z_f(x) through (29); eta0 from (28); lambda_0u = -1 - 2 eps nu1 with nu1 from (27).
+    """
+    A1, A2, eps = nd.A1, nd.A2, nd.epsilon
+    u, gamma, delta, zf = (np.asarray(x, dtype=float) for x in (u, gamma, delta, zf))
+    _, gz, _ = polyval3(cubic_coefficients(u, gamma, delta, nd), zf)
+    g_u = 12.0 * eps * zf / (A2 * A2)
+    g_g = 2.0 / A2 * zf * zf + 8.0 * eps * A1 / A2**3 * zf - 32.0 * A1 * eps * gamma / A2**4
+    gz = np.where(gz != 0.0, gz, 1.0)
+    dz = np.stack([-g_u / gz, -g_g / gz])  # (2, n): d zf / (du, dgamma)
+    dg = np.stack([np.zeros_like(gamma), np.ones_like(gamma)])
+    eta0 = cruise_eta_28(gamma, zf, A2)
+    de = -2.0 / (A2 * zf) * dg + 2.0 * gamma / (A2 * zf * zf) * dz
+    wv = zf - gamma / A2
+    den = A2 * A2 * zf * zf - 8.0 * A1 * eps * wv
+    nu1 = 4.0 * A1 * wv / den
+    dw = dz - dg / A2
+    dden = 2.0 * A2 * A2 * zf * dz - 8.0 * A1 * eps * dw
+    dnu1 = 4.0 * A1 * (dw * den - wv * dden) / (den * den)
+    lam_u = -1.0 - 2.0 * eps * nu1
+    tang = {
+        "u": np.stack([np.ones_like(u), np.zeros_like(u)]),
+        "gamma": dg,
+        "delta": np.zeros_like(dg),
+        "zf": dz,
+        "eta0": de,
+        "lam_u": -2.0 * eps * dnu1,
+    }
+    P1, dP1, min_d0 = first_order_quadrature(
+        u, gamma, delta, zf, eta0, -1.0, lam_u, tang, nd, nodes
+    )
+    return {
+        "P1": P1,
+        "lambda1_u": dP1[0],
+        "lambda1_gamma": dP1[1],
+        "lambda0_u": lam_u,
+        "eta0": eta0,
+        "ok": (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & np.isfinite(lam_u),
+    }
+
+
+class FirstOrderPullUp(ZeroOrderPullUp):
+    """First-order pull-up law eta0 + eps eta1 (30)-(36) on top of the zero-order law (17b)/(21).
+
+    Parameters
+    ----------
+    task, nominal, switch_k
+        As :class:`controllers.zero_order.ZeroOrderPullUp`.
+    n_nodes : int
+        Gauss-Legendre nodes of the quadrature (35)-(36).
+    """
+
+    name = "first"
+
+    def __init__(
+        self, task: str, nominal: Model, switch_k: float = SWITCH_K, n_nodes: int = N_NODES
+    ) -> None:
+        super().__init__(task, nominal, switch_k)
+        self.nodes = gauss_legendre_unit(n_nodes)
+
+    def _correction(
+        self, u: Any, gamma: Any, ddelta: Any, delta: Any, zf: Any, eta0: Any
+    ) -> np.ndarray:
+        fo = pullup_first_order(u, gamma, ddelta, delta, zf, self.nd, self.nodes)
+        eta1 = eta1_nonsingular(
+            eta0, fo["lambda1_u"], fo["lambda1_gamma"], fo["lambda0_u"], self.nd
+        )
+        return np.where(fo["ok"] & np.isfinite(eta1), self.nd.epsilon * eta1, 0.0)
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        eta0 = super().command_scalar(h, v, gamma, h_t, new)
+        zf = float(self.tracker.zf[0])
+        if not (zf == zf) or v <= 0.0:
+            return eta0
+        beta = self.nd.beta_per_m
+        delta = math.exp(-beta * h)
+        dd = math.exp(-beta * h_t) - delta
+        u = math.log(v / self.nd.circular_velocity_mps)
+        one = np.array([1.0])
+        corr = self._correction(u * one, gamma * one, dd * one, delta * one, zf * one, eta0 * one)
+        return eta0 + float(corr[0])
+
+    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
+        eta0 = super().command(obs, new_episode)
+        zf = self.tracker.zf
+        ok = np.isfinite(zf)
+        if not ok.any():
+            return eta0
+        beta = self.nd.beta_per_m
+        h = np.asarray(obs.altitude_m, dtype=float)
+        delta = np.exp(-beta * h)
+        dd = np.exp(-beta * np.asarray(obs.target_altitude_m, dtype=float)) - delta
+        u = np.log(
+            np.maximum(np.asarray(obs.velocity_mps, dtype=float), 1e-3)
+            / self.nd.circular_velocity_mps
+        )
+        gamma = np.asarray(obs.fpa_rad, dtype=float)
+        corr = self._correction(u, gamma, dd, delta, np.where(ok, zf, 1.0), eta0)
+        return np.where(ok, eta0 + corr, eta0)
+
+
+class FirstOrderCruise(ZeroOrderCruise):
+    """First-order cruise law eta0 + eps eta1 (30)-(36) on top of the zero-order law (28)/(29)."""
+
+    name = "first"
+
+    def __init__(self, task: str, nominal: Model, n_nodes: int = N_NODES) -> None:
+        super().__init__(task, nominal)
+        self.nodes = gauss_legendre_unit(n_nodes)
+
+    def _correction(self, u: Any, gamma: Any, delta: Any, zf: Any, eta0: Any) -> np.ndarray:
+        fo = cruise_first_order(u, gamma, delta, zf, self.nd, self.nodes)
+        eta1 = eta1_nonsingular(
+            eta0, fo["lambda1_u"], fo["lambda1_gamma"], fo["lambda0_u"], self.nd
+        )
+        return np.where(fo["ok"] & np.isfinite(eta1), self.nd.epsilon * eta1, 0.0)
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        eta0 = super().command_scalar(h, v, gamma, h_t, new)
+        zf = float(self.tracker.zf[0]) if self.tracker.zf.shape[0] == 1 else math.nan
+        if not (zf == zf) or v <= 0.0:
+            return eta0
+        delta = math.exp(-self.nd.beta_per_m * h)
+        u = math.log(v / self.nd.circular_velocity_mps)
+        one = np.array([1.0])
+        corr = self._correction(u * one, gamma * one, delta * one, zf * one, eta0 * one)
+        return eta0 + float(corr[0])
+
+    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
+        eta0 = super().command(obs, new_episode)
+        zf = self.tracker.zf
+        ok = np.isfinite(zf)
+        if not ok.any():
+            return eta0
+        h = np.asarray(obs.altitude_m, dtype=float)
+        delta = np.exp(-self.nd.beta_per_m * h)
+        u = np.log(
+            np.maximum(np.asarray(obs.velocity_mps, dtype=float), 1e-3)
+            / self.nd.circular_velocity_mps
+        )
+        gamma = np.asarray(obs.fpa_rad, dtype=float)
+        corr = self._correction(u, gamma, delta, np.where(ok, zf, 1.0), eta0)
+        return np.where(ok, eta0 + corr, eta0)
+
+
+def make_policy(
+    task: str, env: Any = None, nominal: Model | None = None, **kwargs: Any
+) -> GuidancePolicy:
+    """The first-order law for ``task`` ("pullup" | "cruise") built on ``env``'s nominal model."""
+    if nominal is None:
+        if env is None:
+            nominal = Model()
+        else:
+            env_task, nominal = env_nominal(env)
+            if env_task != task:
+                raise ValueError(f"task {task!r} does not match the env's task {env_task!r}")
+    if task == "pullup":
+        return FirstOrderPullUp(task, nominal, **kwargs)
+    if task == "cruise":
+        return FirstOrderCruise(task, nominal, **kwargs)
+    raise ValueError(f"task must be 'pullup' or 'cruise', got {task!r}")
