@@ -1,0 +1,385 @@
+"""Monte Carlo dispersions: the truth dispersed, the guidance on the nominal model.
+
+What is dispersed (per sample, independent; documented default 1-sigma values in
+:class:`Sigmas`):
+
+* entry flight-path angle error, additive normal (0.001 rad = 0.057 deg);
+* entry speed error, additive normal (5 m/s);
+* atmospheric density bias, log-normal factor on the truth density (10 %);
+* ballistic coefficient m/S, log-normal factor (3 %);
+* maximum lift-to-drag ratio (C_L/C_D)max, log-normal factor (5 %), at the nominal C_D0: with
+  the parabolic polar C_L* = 2 C_D0 (L/D)max, so a commanded eta gives the nominal drag and a
+  lift scaled by the L/D factor;
+* optionally the US76 atmosphere instead of the exponential one as the truth's base model.
+
+The entry altitude and the pull-up exit altitude stay nominal (they define the maneuver).
+Guidance always uses the nominal model; feedback policies see the true state through the
+observation.  The exact solution enters as open-loop replay of the eta(t) of the nominal
+optimum (:class:`eval.runner.OpenLoopPolicy`), held at its last value if the dispersed
+vehicle has not finished when the schedule ends: what its lack of feedback costs.
+
+Batching.  The native vector env has one truth model per instance, so per-sample truth is
+obtained by grouping: the truth equations (1) depend on density and m/S only through
+rho / (m/S) (and so do the terminal residuals), so the density and ballistic factors combine
+exactly into one effective density factor; that factor and the L/D factor are each rounded
+to a grid of ``grid_sigma`` standard deviations (default 0.5, rounding error <= 0.25 sigma)
+and every occupied grid cell runs in one vector env (:func:`eval.runner.run_batch`, all
+cells in lockstep, one batched policy call per control step).  The entry errors are exact per
+sample.  The rounded values are the ones flown and reported.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from aeroassist_env.params import make_atmosphere
+from aeroassist_env.tasks import EnvConfig
+from controllers.registry import PolicyUnavailable
+from eval.cases import PAPER_CASES, Case
+from eval.runner import ENV_ID, OpenLoopPolicy, run_batch, run_episode
+from eval.suite import PolicyFactory, constants, package_version
+
+__all__ = [
+    "Sigmas",
+    "DispersionSamples",
+    "draw_samples",
+    "truth_groups",
+    "run_dispersion",
+    "loss_stats",
+    "default_case",
+    "write_histogram",
+]
+
+
+@dataclass(frozen=True)
+class Sigmas:
+    """One-sigma dispersions of the truth (see the module docstring for the distributions).
+
+    Attributes
+    ----------
+    fpa_rad : float
+        Entry flight-path angle error [rad], additive.
+    velocity_mps : float
+        Entry speed error [m/s], additive.
+    density : float
+        Log-normal sigma of the density bias factor (0.10 ~ 10 %).
+    ballistic : float
+        Log-normal sigma of the m/S factor.
+    ld : float
+        Log-normal sigma of the (L/D)max factor.
+    """
+
+    fpa_rad: float = 0.001
+    velocity_mps: float = 5.0
+    density: float = 0.10
+    ballistic: float = 0.03
+    ld: float = 0.05
+
+    def __post_init__(self) -> None:
+        limits = {
+            "fpa_rad": 0.05,
+            "velocity_mps": 500.0,
+            "density": 1.0,
+            "ballistic": 0.5,
+            "ld": 0.5,
+        }
+        for name, hi in limits.items():
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value <= hi):
+                raise ValueError(f"Sigmas.{name} must be a number in [0, {hi:g}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class DispersionSamples:
+    """Per-sample truth values actually flown (arrays of shape (n,))."""
+
+    entry_fpa_rad: np.ndarray
+    entry_velocity_mps: np.ndarray
+    density_factor: np.ndarray
+    ballistic_factor: np.ndarray
+    ld_factor: np.ndarray
+    effective_density_factor: np.ndarray  # density / ballistic, rounded to the grid
+    ld_factor_flown: np.ndarray  # rounded to the grid
+    group: np.ndarray
+
+
+def default_case(task: str) -> Case:
+    """The dispersion study's nominal case: the paper's figure case of the task."""
+    return next(c for c in PAPER_CASES if c.task == task and c.figure == task)
+
+
+def _rounded_lognormal(z: np.ndarray, sigma: float, grid_sigma: float) -> np.ndarray:
+    """exp(sigma * z) with z rounded to multiples of ``grid_sigma`` (0 = no rounding)."""
+    if grid_sigma > 0:
+        z = np.round(z / grid_sigma) * grid_sigma
+    return np.exp(sigma * z)
+
+
+def draw_samples(
+    case: Case, n: int, seed: int, sigmas: Sigmas = Sigmas(), grid_sigma: float = 0.5
+) -> DispersionSamples:
+    """Draw ``n`` dispersed truths around ``case`` (reproducible for a given ``seed``)."""
+    if not (isinstance(n, int) and n >= 1):
+        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    if not (math.isfinite(grid_sigma) and 0 <= grid_sigma <= 2):
+        raise ValueError(f"grid_sigma must be in [0, 2], got {grid_sigma!r}")
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((5, n))
+    fpa = case.entry_fpa_rad + sigmas.fpa_rad * z[0]
+    vel = case.entry_velocity_mps + sigmas.velocity_mps * z[1]
+    dens = np.exp(sigmas.density * z[2])
+    ball = np.exp(sigmas.ballistic * z[3])
+    ld = np.exp(sigmas.ld * z[4])
+    # log(effective factor) = sigma_d z2 - sigma_b z3 ~ N(0, sigma_c^2): round on its own sigma.
+    sigma_c = math.hypot(sigmas.density, sigmas.ballistic)
+    z_c = (sigmas.density * z[2] - sigmas.ballistic * z[3]) / sigma_c if sigma_c > 0 else 0 * z[2]
+    eff = _rounded_lognormal(z_c, sigma_c, grid_sigma)
+    ld_flown = _rounded_lognormal(z[4], sigmas.ld, grid_sigma)
+    keys = np.stack([np.round(np.log(eff), 12), np.round(np.log(ld_flown), 12)], axis=1)
+    _, group = np.unique(keys, axis=0, return_inverse=True)
+    return DispersionSamples(fpa, vel, dens, ball, ld, eff, ld_flown, group.reshape(-1))
+
+
+def truth_groups(
+    task: str, samples: DispersionSamples, atmosphere: str = "exponential"
+) -> list[EnvConfig]:
+    """One :class:`EnvConfig` per group: nominal guidance model, dispersed truth."""
+    base = EnvConfig(task=task)
+    nominal = base.nominal
+    configs: list[EnvConfig] = []
+    for g in range(int(samples.group.max()) + 1):
+        k = int(np.flatnonzero(samples.group == g)[0])
+        atm = make_atmosphere(atmosphere, float(samples.effective_density_factor[k]))
+        veh = nominal.vehicle
+        # The ballistic-coefficient factor is carried by the effective density factor (exact:
+        # eqs. (1) and the residuals depend on rho and m/S only through rho/(m/S)).
+        veh = replace(veh, ld_max=veh.ld_max * float(samples.ld_factor_flown[k]))
+        configs.append(EnvConfig(task=task, truth=nominal.with_(atmosphere=atm, vehicle=veh)))
+    return configs
+
+
+def loss_stats(x: np.ndarray) -> dict[str, float | None]:
+    """mean, std, p5, p50, p95 and max of the finite values (None when there are none)."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return dict.fromkeys(("mean", "std", "p5", "p50", "p95", "max", "min"))
+    return {
+        "mean": float(x.mean()),
+        "std": float(x.std()),
+        "min": float(x.min()),
+        "p5": float(np.percentile(x, 5)),
+        "p50": float(np.percentile(x, 50)),
+        "p95": float(np.percentile(x, 95)),
+        "max": float(x.max()),
+    }
+
+
+_NON_RESIDUALS = ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "max_abs_eta")
+
+
+def _policy_summary(out: dict[str, np.ndarray]) -> dict[str, Any]:
+    success = np.asarray(out["success"], dtype=bool)
+    reasons, counts = np.unique(np.asarray(out["reason"], dtype=str), return_counts=True)
+    residuals = {
+        k: loss_stats(v)
+        for k, v in out.items()
+        if k not in _NON_RESIDUALS and k != "compute_s_per_step"
+    }
+    loss = np.asarray(out["velocity_loss_mps"], dtype=float)
+    return {
+        "velocity_loss_mps": loss_stats(loss),
+        "velocity_loss_successful_mps": loss_stats(loss[success]),
+        "maneuver_time_s": loss_stats(out["maneuver_time_s"]),
+        "max_abs_eta": loss_stats(out["max_abs_eta"]),
+        "success_rate": float(success.mean()),
+        "reasons": {str(r): int(c) for r, c in zip(reasons, counts, strict=True)},
+        "residuals": residuals,
+        "compute_s_per_step": float(out["compute_s_per_step"]),
+        "error": None,
+    }
+
+
+def run_dispersion(
+    task: str,
+    n: int,
+    seed: int,
+    policies: Mapping[str, PolicyFactory],
+    case: Case | None = None,
+    sigmas: Sigmas = Sigmas(),
+    atmosphere: str = "exponential",
+    grid_sigma: float = 0.5,
+    open_loop: tuple[str, ...] = ("exact",),
+    progress: bool = False,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Fly every policy on the same ``n`` dispersed truths.
+
+    Parameters
+    ----------
+    open_loop : tuple of str
+        Policies replayed open loop: each is flown once on the nominal case (nominal truth)
+        and its eta(t) replayed on every sample.
+
+    Returns
+    -------
+    summary : dict
+        JSON-ready summary (per policy: loss statistics, success rate, residual statistics,
+        failure reasons, wall time, or the error text).
+    arrays : dict of numpy arrays
+        Per-sample inputs and, per policy, ``<policy>/velocity_loss_mps``, ``/success``, ...
+    """
+    case = default_case(task) if case is None else case
+    if case.task != task:
+        raise ValueError(f"case task {case.task!r} does not match task {task!r}")
+    samples = draw_samples(case, n, seed, sigmas, grid_sigma)
+    configs = truth_groups(task, samples, atmosphere)
+    options = case.options()
+    options["entry_fpa_rad"] = samples.entry_fpa_rad
+    options["entry_velocity_mps"] = samples.entry_velocity_mps
+    arrays: dict[str, np.ndarray] = {
+        k: v for k, v in asdict(samples).items() if isinstance(v, np.ndarray)
+    }
+    summary: dict[str, Any] = {
+        "schema": 1,
+        "kind": "dispersion",
+        "package_version": package_version(),
+        "constants": constants(),
+        "task": task,
+        "n": int(n),
+        "seed": int(seed),
+        "nominal_entry": case.as_json(),
+        "truth_atmosphere": atmosphere,
+        "sigmas": asdict(sigmas),
+        "grid_sigma": float(grid_sigma),
+        "groups": len(configs),
+        "open_loop": [p for p in open_loop if p in policies],
+        "policies": {},
+    }
+    from tqdm import tqdm
+
+    for name, factory in tqdm(list(policies.items()), disable=not progress, leave=False):
+        t0 = time.perf_counter()
+        try:
+            env = gym.make(ENV_ID[task])
+            try:
+                policy = factory(task, env)
+                if name in open_loop:
+                    nominal_ep = run_episode(policy, task, case.options(), env=env)
+                    policy = OpenLoopPolicy(
+                        nominal_ep.time_s,
+                        nominal_ep.eta,
+                        env.unwrapped.nominal_model.vehicle.eta_max,
+                    )
+            finally:
+                env.close()
+            out = run_batch(policy, task, n, options, configs=configs, group=samples.group)
+        except PolicyUnavailable as exc:
+            summary["policies"][name] = _failed("missing", str(exc))
+            continue
+        except Exception as exc:  # noqa: BLE001  (one policy's failure must not lose the others)
+            summary["policies"][name] = _failed("error", f"{type(exc).__name__}: {exc}")
+            continue
+        res = _policy_summary(out)
+        res["status"] = "ok"
+        res["mode"] = "open-loop replay of the nominal optimum" if name in open_loop else "feedback"
+        res["wall_s"] = time.perf_counter() - t0
+        summary["policies"][name] = res
+        for key, val in out.items():
+            if np.ndim(val) == 1:
+                arrays[f"{name}/{key}"] = np.asarray(val, dtype=str if key == "reason" else float)
+    return summary, arrays
+
+
+def _failed(status: str, error: str) -> dict[str, Any]:
+    return {
+        "status": status,
+        "velocity_loss_mps": None,
+        "success_rate": None,
+        "residuals": {},
+        "error": error,
+    }
+
+
+def summary_text(summary: dict[str, Any]) -> str:
+    """Plain-text table of a dispersion summary."""
+    head = (
+        f"Dispersion {summary['task']}: n={summary['n']} seed={summary['seed']} "
+        f"truth={summary['truth_atmosphere']} groups={summary['groups']} sigmas={summary['sigmas']}"
+    )
+    rows = [["policy", "mode", "mean", "p95", "max [m/s]", "success", "failures", "wall [s]"]]
+    for name, res in summary["policies"].items():
+        if res["status"] != "ok":
+            rows.append([name, res["status"], res["error"][:60], "", "", "", "", ""])
+            continue
+        s = res["velocity_loss_mps"]
+        fails = {k: v for k, v in res["reasons"].items() if k not in ("exit", "cruise")}
+        rows.append(
+            [
+                name,
+                "open-loop" if res["mode"] != "feedback" else "feedback",
+                f"{s['mean']:.1f}",
+                f"{s['p95']:.1f}",
+                f"{s['max']:.1f}",
+                f"{100 * res['success_rate']:.1f}%",
+                ",".join(f"{k}:{v}" for k, v in fails.items()) or "-",
+                f"{res['wall_s']:.2f}",
+            ]
+        )
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = [head]
+    for k, r in enumerate(rows):
+        lines.append("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines) + "\n"
+
+
+def write_histogram(summary: dict[str, Any], arrays: dict[str, np.ndarray], path: Any) -> Any:
+    """Histogram of the velocity loss per policy (successful and failed samples stacked)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from eval.report import atomic_savefig
+
+    fig = Figure(figsize=(7.0, 4.5))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    names = [n for n, r in summary["policies"].items() if r["status"] == "ok"]
+    losses = [arrays[f"{n}/velocity_loss_mps"] for n in names]
+    finite = np.concatenate([x[np.isfinite(x)] for x in losses]) if losses else np.array([])
+    if finite.size:
+        lo, hi = np.percentile(finite, [0, 99.5])
+        bins = np.linspace(lo, max(hi, lo + 1.0), 50)
+        for name, x in zip(names, losses, strict=True):
+            res = summary["policies"][name]
+            ax.hist(
+                np.clip(x[np.isfinite(x)], bins[0], bins[-1]),
+                bins=bins,
+                histtype="step",
+                linewidth=1.5,
+                label=f"{name}: mean {res['velocity_loss_mps']['mean']:.1f}, "
+                f"success {100 * res['success_rate']:.0f}%",
+            )
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no policy evaluated", ha="center", transform=ax.transAxes)
+    skipped = [n for n, r in summary["policies"].items() if r["status"] != "ok"]
+    if skipped:
+        fig.text(0.01, 0.01, "not evaluated: " + ", ".join(skipped), fontsize=7)
+    ax.set_xlabel("velocity loss [m/s] (clipped at the 99.5th percentile)")
+    ax.set_ylabel("samples [-]")
+    ax.set_title(
+        f"Monte Carlo {summary['task']}, n={summary['n']}, seed={summary['seed']}, "
+        f"truth {summary['truth_atmosphere']}",
+        fontsize=9,
+    )
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return atomic_savefig(fig, path)
