@@ -102,7 +102,7 @@ def test_necessary_conditions_on_direct_solution(which, request):
     transversality lambda_v(t_f) = -1, lambda_g(t_f) = 0 (eq. 7a)."""
     sol = request.getfixturevalue(which)
     ham, h_eta, scale = _conditions(sol, Model())
-    assert np.max(np.abs(ham)) < 1e-2 * scale
+    assert np.max(np.abs(ham)) < 1e-3 * scale
     free = np.abs(sol.eta_mid) < Model().vehicle.eta_max - 1e-6
     assert free.all()
     assert np.max(np.abs(h_eta[free])) < 1e-6 * scale
