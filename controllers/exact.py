@@ -24,13 +24,24 @@ cases return a failure status in bounded time.  Dual variables of the Simpson de
 constraints, divided by the interval length, estimate the costates lambda(t) of the scaled
 problem (used by :mod:`controllers.indirect` and the necessary-condition checks).
 
-Mesh.  ``DEFAULT_INTERVALS`` comes from the convergence study in ``benchmarks/exact.py``: the
-optimal loss changes by < 1e-3 m/s from N = 60 to N = 240 on the paper cases.
+Mesh.  ``DEFAULT_INTERVALS`` = 60 comes from the convergence study in ``benchmarks/exact.py``:
+on the eight paper cases the loss at N = 60 differs from N = 240 by <= 2e-5 m/s (N = 10: <= 0.02
+m/s; N = 20: <= 1.2e-3 m/s), and N = 60 keeps 1-6 s intervals so that the interpolated control
+is accurate on the env's 1 s grid.
 
 Replay.  The env holds eta constant over each control interval [k dt, (k+1) dt].  The policy
-therefore commands the *mean* of the optimal eta(t) over the coming interval (exact integral of
-the piecewise-quadratic control), which reproduces the optimizer's loss to ~0.01-0.1 m/s
-(see tests/test_exact.py); holding the sampled eta(t_k) instead is first-order in dt.
+therefore commands the *mean* of the optimal eta(t) over the coming interval (Gauss-Legendre
+integral of the piecewise-quadratic control), which reproduces the optimizer's loss in the env
+to <= 2e-3 m/s on the paper pull-ups and, with :func:`replay`, to <= 0.015 m/s on the cruise
+cases; holding the sampled eta(t_k) instead would be first-order in dt.
+
+Cruise and the env.  The optimum of (7b-c) dives below the cruise altitude, crosses gamma = 0
+upward at the bottom of the dive, climbs and reaches gamma = 0 again (from above, eta_f ~ -2.41)
+at the cruise altitude.  The env's cruise episode ends at the *first* upward gamma = 0 crossing
+(NOTES.md item 7), i.e. at the bottom of that dive, so replaying the optimum in the cruise env
+ends early, 2.6-5.2 km below the cruise altitude.  Requiring the first crossing to be the cruise
+point (``SolverOptions.cruise_first_crossing``) makes the four paper cruise cases infeasible
+even with eta = eta_max throughout.
 """
 
 from __future__ import annotations
@@ -191,6 +202,9 @@ class ExactSolution:
         Pull-up h_f (NaN for cruise).
     terminal_multipliers : array
         Multipliers of the terminal constraints (scaled problem).
+    guess_source : str
+        Which initial guess the NLP started from ("zero-order", "constant eta=...",
+        "altitude-hold", "previous", ...).
     """
 
     task: str
@@ -211,6 +225,7 @@ class ExactSolution:
     entry: tuple[float, float, float]
     exit_altitude_m: float
     terminal_multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    guess_source: str = ""
 
     @property
     def max_abs_eta(self) -> float:
@@ -638,6 +653,7 @@ class _Transcription:
             entry=(h_i, v_i, g_i),
             exit_altitude_m=hf if self.task == "pullup" else math.nan,
             terminal_multipliers=term,
+            guess_source=guess.source,
         )
 
 

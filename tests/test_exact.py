@@ -4,6 +4,7 @@ replay consistency in the env, failure reporting, and the policy interface."""
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import gymnasium as gym
@@ -12,7 +13,7 @@ import pytest
 
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.params import Model, Vehicle
-from aeroassist_env.tasks import EnvConfig, cruise_altitude_m
+from aeroassist_env.tasks import REASON_CODE, EnvConfig, cruise_altitude_m, score_terminal
 from controllers.exact import (
     ExactPolicy,
     RecedingHorizonExactPolicy,
@@ -154,6 +155,18 @@ def test_replay_cruise_reaches_cruise_point(cruise_70):
     assert abs((9000.0 - v) - cruise_70.velocity_loss_mps) < 0.5
     assert abs(g) < 1e-4
     assert abs(h - cruise_altitude_m(v, model, math, guess_m=h)) < 50.0
+    # The NLP's terminal state meets the env's own cruise-condition residual (22b).
+    final = tuple(np.array([x]) for x in (0.0, *cruise_70.states[-1]))
+    scored = score_terminal(
+        final,
+        np.array([-1.0]),
+        np.array([REASON_CODE["cruise"]]),
+        EnvConfig(task="cruise"),
+        np.array([9000.0]),
+        np.array([np.nan]),
+    )
+    assert abs(scored["cruise_condition_residual"][0]) < 1e-6
+    assert abs(scored["cruise_altitude_error_m"][0]) < 1.0
 
 
 def test_any_feasible_control_loses_more(pullup_90):
@@ -235,10 +248,14 @@ def test_policy_batch_cache_and_receding_horizon(pullup_90):
     assert abs(ep.final["velocity_loss_mps"] - pullup_90.velocity_loss_mps) < 0.5
 
 
-def test_warm_start_is_not_needed_and_zero_order_optional(pullup_90):
-    """'simple' (no zero-order module) and 'auto' give the same optimum."""
+def test_warm_start_is_not_needed_and_zero_order_optional(pullup_90, monkeypatch):
+    """'simple' and 'auto' agree; 'auto' works without controllers.zero_order."""
     simple = solve_exact(*PULLUP_90, warm_start="simple")
     assert abs(simple.velocity_loss_mps - pullup_90.velocity_loss_mps) < 1e-3
+    monkeypatch.setitem(sys.modules, "controllers.zero_order", None)  # import now fails
+    auto = solve_exact(*PULLUP_90, warm_start="auto")
+    assert auto.success and auto.guess_source.startswith("constant eta")
+    assert abs(auto.velocity_loss_mps - pullup_90.velocity_loss_mps) < 1e-3
     cfg = EnvConfig(task="cruise")
     sol = solve_exact(*CRUISE_70, config=cfg, warm_start="simple")
     assert sol.success
