@@ -3,7 +3,7 @@
 At each call the zero-order law (:mod:`controllers.zero_order`) gives eta0 and the tracked z_f.
 The first-order return function (35),
 
-    P1(x) = int_0^{z_f} [ -lambda_0u gamma0 e^{-2 u0} / delta0 + lambda_0gamma (1 - e^{-2 u0}) / delta0 ] dz,
+    P1(x) = int_0^{z_f} [ -lambda_0u gamma0 e^{-2 u0} + lambda_0gamma (1 - e^{-2 u0}) ] / delta0 dz,
 
 is integrated along the zero-order open-loop trajectory (14) / (26) started at the current
 state, and lambda_1 = dP1/dx (36) is obtained by forward-mode differentiation of the same
@@ -34,6 +34,7 @@ Implementation notes and deviations (each tested):
 from __future__ import annotations
 
 import math
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -76,6 +77,38 @@ def gauss_legendre_unit(n: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
+def _mapped_nodes(
+    g: np.ndarray,
+    d: np.ndarray,
+    z: np.ndarray,
+    e0: np.ndarray,
+    b: np.ndarray,
+    A2: float,
+    nodes: tuple,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Quadrature nodes/weights in s = z/z_f on [0, 1], graded into the end layers of 1/delta0.
+
+    The integrand of (35) carries 1/delta0(z), and delta0 grows by up to two orders of magnitude
+    from the ends of the arc to its lowest point: near an end 1/delta0 ~ 1/(l + |s - s_end|),
+    with the layer width l = delta0 / |d delta0/ds| = delta0 / (|gamma0| z_f) as small as 1e-3.
+    The substitution t = ln((l0 + s) / (l1 + 1 - s)) makes (l0 + s)^-1 (l1 + 1 - s)^-1 constant,
+    so Gauss-Legendre in t converges fast; for wide layers (l >> 1) it tends to the plain rule.
+    The layer widths are treated as constants (the rule is exact in the limit, so lambda_1 is
+    the quadrature of the derivative, not the derivative of the rule).
+    """
+    t_hat, w_hat = nodes
+    g1 = g + A2 * z * (e0 + 0.5 * b)  # gamma0 and delta0 at s = 1
+    d1 = d - g * z - A2 * z * z * (0.5 * e0 + b / 6.0)
+    l0 = np.clip(np.abs(d) / (np.abs(g) * z + 1e-300), 1e-9, 1e3)
+    l1 = np.clip(np.abs(d1) / (np.abs(g1) * z + 1e-300), 1e-9, 1e3)
+    p0 = np.log(l0 / (l1 + 1.0))
+    p1 = np.log((l0 + 1.0) / l1)
+    e = np.exp(p0 + (p1 - p0) * t_hat)
+    s = ((l1 + 1.0) * e - l0) / (1.0 + e)
+    w = w_hat * (p1 - p0) * (l0 + s) * (l1 + 1.0 - s) / (1.0 + l0 + l1)
+    return s, w
+
+
 def first_order_quadrature(
     u: Any,
     gamma: Any,
@@ -112,9 +145,6 @@ def first_order_quadrature(
     """
     A1, A2 = nd.A1, nd.A2
     c = 2.0 * A1 / A2
-    s, w = nodes
-    s2 = s * s
-    s3 = s2 * s
     col = lambda x: np.asarray(x, dtype=float)[..., None]  # noqa: E731
     u, g, d, z, e0, L = (col(x) for x in (u, gamma, delta, zf, eta0, lam_u))
     tu, tg, td, tz, te, tL = (
@@ -122,6 +152,9 @@ def first_order_quadrature(
     )
     b = eta_f - e0
     tb = -te
+    s, w = _mapped_nodes(g, d, z, e0, b, A2, nodes)
+    s2 = s * s
+    s3 = s2 * s
     w1 = e0 * s + b * (0.5 * s2)
     tw1 = te * (s - 0.5 * s2)
     g0 = g + A2 * z * w1
@@ -144,100 +177,213 @@ def first_order_quadrature(
     d0s = np.where(d0 > 0.0, d0, 1.0)
     r = L * num / d0s
     tr = (tL * num + L * tnum - r * td0) / d0s
-    I = r @ w  # noqa: E741
+    I = (r * w).sum(axis=-1)  # noqa: E741
     P1 = z[..., 0] * I
-    dP1 = tz[..., 0] * I + z[..., 0] * (tr @ w)
+    dP1 = tz[..., 0] * I + z[..., 0] * (tr * w).sum(axis=-1)
     return P1, dP1, min_d0
 
 
 def eta1_nonsingular(eta0: Any, lam1_u: Any, lam1_g: Any, lam0_u: Any, nd: NonDimensional) -> Any:
-    """Eq. (30) without the division by lambda_0gamma (uses lambda_0gamma = (2A1/A2) lambda_0u eta0)."""
+    """Eq. (30) without dividing by lambda_0gamma = (2A1/A2) lambda_0u eta0 (eq. 11)."""
     return nd.A2 * lam1_g / (2.0 * nd.A1 * lam0_u) - eta0 * lam1_u / lam0_u
+
+
+def _nonzero(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if x != 0.0 else 1.0
+    return np.where(x != 0.0, x, 1.0)
+
+
+def pullup_setup(
+    gamma: Any, ddelta: Any, zf: Any, nd: NonDimensional, xp: ModuleType = np
+) -> tuple[Any, Any, dict[str, tuple[Any, Any]], Any]:
+    """eta0, lambda_0u and the tangents (d/du, d/dgamma) of (u, gamma, delta, zf, eta0, lam_u).
+
+    z_f(x) enters through (18): dz_f/dgamma = -F_gamma / F_z, dz_f/du = 0 (18 has no u);
+    eta0 = A2 z_f / (gamma + s) on the root (s = sqrt(gamma^2 + A2^2 z_f^2)) has
+    d eta0/d gamma = -eta0 / s and d eta0/d z_f = eta0 gamma / (s z_f).  Floats or arrays.
+    Returns also F_z (zero means the root is degenerate).
+    """
+    A2 = nd.A2
+    k = 3.0 / (A2 * A2)
+    _, fz, _ = polyval3(quartic_coefficients(gamma, ddelta, A2), zf)
+    f_g = -k * (2.0 * gamma * zf * zf + 4.0 * ddelta * zf)
+    dz_g = -f_g / _nonzero(fz)
+    s = xp.sqrt(gamma * gamma + A2 * A2 * zf * zf)
+    eta0 = pullup_eta_on_root(gamma, zf, A2, xp)
+    de_g = -eta0 / s + eta0 * gamma / (s * zf) * dz_g
+    zero = 0.0 * gamma
+    one = zero + 1.0
+    tang = {
+        "u": (one, zero),
+        "gamma": (zero, one),
+        "delta": (zero, zero),
+        "zf": (zero, dz_g),
+        "eta0": (zero, de_g),
+        "lam_u": (zero, zero),
+    }
+    return eta0, -one, tang, fz
+
+
+def cruise_setup(
+    u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional
+) -> tuple[Any, Any, dict[str, tuple[Any, Any]], Any]:
+    """eta0 (28), lambda_0u = -1 - 2 eps nu1 (25, 27) and tangents (d/du, d/dgamma).
+
+    z_f(x) through (29) by the implicit-function theorem; nu1(z_f, gamma) from (27).
+    Returns also G_z of the cubic.
+    """
+    A1, A2, eps = nd.A1, nd.A2, nd.epsilon
+    _, gz, _ = polyval3(cubic_coefficients(u, gamma, delta, nd), zf)
+    g_u = 12.0 * eps * zf / (A2 * A2)
+    g_g = 2.0 / A2 * zf * zf + 8.0 * eps * A1 / A2**3 * zf - 32.0 * A1 * eps * gamma / A2**4
+    gzs = _nonzero(gz)
+    eta0 = cruise_eta_28(gamma, zf, A2)
+    wv = zf - gamma / A2
+    den = A2 * A2 * zf * zf - 8.0 * A1 * eps * wv
+    nu1 = 4.0 * A1 * wv / den
+    lam_u = -1.0 - 2.0 * eps * nu1
+    zero = 0.0 * gamma
+    one = zero + 1.0
+    dz, de, dl = [], [], []
+    for dgk, dzk in ((zero, -g_u / gzs), (one, -g_g / gzs)):
+        dz.append(dzk)
+        de.append(-2.0 / (A2 * zf) * dgk + 2.0 * gamma / (A2 * zf * zf) * dzk)
+        dw = dzk - dgk / A2
+        dden = 2.0 * A2 * A2 * zf * dzk - 8.0 * A1 * eps * dw
+        dl.append(-2.0 * eps * 4.0 * A1 * (dw * den - wv * dden) / (den * den))
+    tang = {
+        "u": (one, zero),
+        "gamma": (zero, one),
+        "delta": (zero, zero),
+        "zf": tuple(dz),
+        "eta0": tuple(de),
+        "lam_u": tuple(dl),
+    }
+    return eta0, lam_u, tang, gz
+
+
+def _finish(P1: Any, dP1: Any, lam_u: Any, eta0: Any, ok: Any) -> dict[str, Any]:
+    return {
+        "P1": P1,
+        "lambda1_u": dP1[0],
+        "lambda1_gamma": dP1[1],
+        "lambda0_u": lam_u,
+        "eta0": eta0,
+        "ok": ok,
+    }
 
 
 def pullup_first_order(
     u: Any, gamma: Any, ddelta: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple
 ) -> dict[str, np.ndarray]:
-    """P1, lambda_1u, lambda_1gamma (35)-(36) of the pull-up at states with tracked root z_f of (18).
-
-    z_f(x) enters through (18): dz_f/dgamma = -F_gamma / F_z, dz_f/du = 0 (18 has no u).
-    """
-    A2 = nd.A2
+    """P1, lambda_1u, lambda_1gamma (35)-(36) of the pull-up (batch) at a root z_f of (18)."""
     u, gamma, ddelta, delta, zf = (
         np.asarray(x, dtype=float) for x in (u, gamma, ddelta, delta, zf)
     )
-    k = 3.0 / (A2 * A2)
-    _, fz, _ = polyval3(quartic_coefficients(gamma, ddelta, A2), zf)
-    f_g = -k * (2.0 * gamma * zf * zf + 4.0 * ddelta * zf)
-    dz_g = -f_g / np.where(fz != 0.0, fz, 1.0)
-    s = np.sqrt(gamma * gamma + A2 * A2 * zf * zf)
-    eta0 = pullup_eta_on_root(gamma, zf, A2, np)
-    de_g = -eta0 / s + eta0 * gamma / (s * zf) * dz_g  # d eta0/d gamma along the root manifold
-    zero = np.zeros_like(gamma)
-    one = np.ones_like(gamma)
-    tang = {
-        "u": np.stack([one, zero]),
-        "gamma": np.stack([zero, one]),
-        "delta": np.stack([zero, zero]),
-        "zf": np.stack([zero, dz_g]),
-        "eta0": np.stack([zero, de_g]),
-        "lam_u": np.stack([zero, zero]),
-    }
-    lam_u = -one
+    eta0, lam_u, tang, fz = pullup_setup(gamma, ddelta, zf, nd, np)
+    tang = {k: np.stack(v) for k, v in tang.items()}
     P1, dP1, min_d0 = first_order_quadrature(u, gamma, delta, zf, eta0, 0.0, lam_u, tang, nd, nodes)
-    return {
-        "P1": P1,
-        "lambda1_u": dP1[0],
-        "lambda1_gamma": dP1[1],
-        "lambda0_u": lam_u,
-        "eta0": eta0,
-        "ok": (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & (fz != 0.0),
-    }
+    ok = (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & (fz != 0.0)
+    return _finish(P1, dP1, lam_u, eta0, ok)
 
 
 def cruise_first_order(
     u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple
 ) -> dict[str, np.ndarray]:
-    """P1, lambda_1u, lambda_1gamma (35)-(36) of the cruise at states with tracked root z_f of (29).
-
-    z_f(x) through (29); eta0 from (28); lambda_0u = -1 - 2 eps nu1 with nu1 from (27).
-    """
-    A1, A2, eps = nd.A1, nd.A2, nd.epsilon
+    """P1, lambda_1u, lambda_1gamma (35)-(36) of the cruise (batch) at a root z_f of (29)."""
     u, gamma, delta, zf = (np.asarray(x, dtype=float) for x in (u, gamma, delta, zf))
-    _, gz, _ = polyval3(cubic_coefficients(u, gamma, delta, nd), zf)
-    g_u = 12.0 * eps * zf / (A2 * A2)
-    g_g = 2.0 / A2 * zf * zf + 8.0 * eps * A1 / A2**3 * zf - 32.0 * A1 * eps * gamma / A2**4
-    gz = np.where(gz != 0.0, gz, 1.0)
-    dz = np.stack([-g_u / gz, -g_g / gz])  # (2, n): d zf / (du, dgamma)
-    dg = np.stack([np.zeros_like(gamma), np.ones_like(gamma)])
-    eta0 = cruise_eta_28(gamma, zf, A2)
-    de = -2.0 / (A2 * zf) * dg + 2.0 * gamma / (A2 * zf * zf) * dz
-    wv = zf - gamma / A2
-    den = A2 * A2 * zf * zf - 8.0 * A1 * eps * wv
-    nu1 = 4.0 * A1 * wv / den
-    dw = dz - dg / A2
-    dden = 2.0 * A2 * A2 * zf * dz - 8.0 * A1 * eps * dw
-    dnu1 = 4.0 * A1 * (dw * den - wv * dden) / (den * den)
-    lam_u = -1.0 - 2.0 * eps * nu1
-    tang = {
-        "u": np.stack([np.ones_like(u), np.zeros_like(u)]),
-        "gamma": dg,
-        "delta": np.zeros_like(dg),
-        "zf": dz,
-        "eta0": de,
-        "lam_u": -2.0 * eps * dnu1,
-    }
+    eta0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, nd)
+    tang = {k: np.stack(v) for k, v in tang.items()}
     P1, dP1, min_d0 = first_order_quadrature(
         u, gamma, delta, zf, eta0, -1.0, lam_u, tang, nd, nodes
     )
-    return {
-        "P1": P1,
-        "lambda1_u": dP1[0],
-        "lambda1_gamma": dP1[1],
-        "lambda0_u": lam_u,
-        "eta0": eta0,
-        "ok": (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & np.isfinite(lam_u),
-    }
+    ok = (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & np.isfinite(lam_u) & (gz != 0.0)
+    return _finish(P1, dP1, lam_u, eta0, ok)
+
+
+def first_order_quadrature_scalar(
+    u: float,
+    g: float,
+    d: float,
+    z: float,
+    e0: float,
+    eta_f: float,
+    L: float,
+    tang: dict[str, tuple[float, float]],
+    nd: NonDimensional,
+    nodes_list: tuple[tuple[float, ...], tuple[float, ...]],
+) -> tuple[float, tuple[float, float], float]:
+    """Python-float twin of :func:`first_order_quadrature` for one state (the fast path).
+
+    Same mapped Gauss-Legendre rule and the same forward-mode recurrences, unrolled per node
+    without numpy overhead; ``tests/test_first_order.py`` checks that the two agree.
+    """
+    A1, A2 = nd.A1, nd.A2
+    c = 2.0 * A1 / A2
+    exp = math.exp
+    b = eta_f - e0
+    g1 = g + A2 * z * (e0 + 0.5 * b)
+    d1 = d - g * z - A2 * z * z * (0.5 * e0 + b / 6.0)
+    l0 = min(max(abs(d) / (abs(g) * z + 1e-300), 1e-9), 1e3)
+    l1 = min(max(abs(d1) / (abs(g1) * z + 1e-300), 1e-9), 1e3)
+    p0 = math.log(l0 / (l1 + 1.0))
+    dp = math.log((l0 + 1.0) / l1) - p0
+    jac = dp / (1.0 + l0 + l1)
+    la = l1 + 1.0
+    (tu_a, tu_b), (tg_a, tg_b), (td_a, td_b) = tang["u"], tang["gamma"], tang["delta"]
+    (tz_a, tz_b), (te_a, te_b), (tl_a, tl_b) = tang["zf"], tang["eta0"], tang["lam_u"]
+    A2z = A2 * z
+    A2zz = A2z * z
+    A1z = A1 * z
+    gz = g * z
+    e0b = e0 * b
+    e0e0 = e0 * e0
+    bb3 = b * b / 3.0
+    sum_r = 0.0
+    sum_a = 0.0
+    sum_b = 0.0
+    min_d0 = math.inf
+    for th, wh in zip(nodes_list[0], nodes_list[1], strict=True):
+        e = exp(p0 + dp * th)
+        s = (la * e - l0) / (1.0 + e)
+        w = wh * jac * (l0 + s) * (la - s)
+        s2 = s * s
+        s3 = s2 * s
+        q1 = s - 0.5 * s2
+        q2 = 0.5 * s2 - s3 / 6.0
+        w1 = e0 * s + b * 0.5 * s2
+        w2 = e0 * 0.5 * s2 + b * s3 / 6.0
+        w3 = e0e0 * s + e0b * s2 + bb3 * s3
+        g0 = g + A2z * w1
+        d0 = d - gz * s - A2zz * w2
+        if d0 < min_d0:
+            min_d0 = d0
+        u0 = u - A1z * (s + w3)
+        eta = e0 + b * s
+        E = exp(-2.0 * u0)
+        omE = 1.0 - E
+        num = -g0 * E + c * eta * omE
+        if d0 <= 0.0:
+            d0 = 1.0
+        inv = 1.0 / d0
+        r = L * num * inv
+        sum_r += w * r
+        # tangent a, then b (identical recurrences)
+        tw3 = 2.0 * e0 * s + (b - e0) * s2 - (2.0 / 3.0) * b * s3
+        tg0 = tg_a + A2 * (tz_a * w1 + z * te_a * q1)
+        td0 = td_a - s * (tg_a * z + g * tz_a) - A2 * (2.0 * z * tz_a * w2 + z * z * te_a * q2)
+        tu0 = tu_a - A1 * (tz_a * (s + w3) + z * te_a * tw3)
+        tE = -2.0 * E * tu0
+        tnum = -tg0 * E - g0 * tE + c * (te_a * (1.0 - s) * omE - eta * tE)
+        sum_a += w * (tl_a * num + L * tnum - r * td0) * inv
+        tg0 = tg_b + A2 * (tz_b * w1 + z * te_b * q1)
+        td0 = td_b - s * (tg_b * z + g * tz_b) - A2 * (2.0 * z * tz_b * w2 + z * z * te_b * q2)
+        tu0 = tu_b - A1 * (tz_b * (s + w3) + z * te_b * tw3)
+        tE = -2.0 * E * tu0
+        tnum = -tg0 * E - g0 * tE + c * (te_b * (1.0 - s) * omE - eta * tE)
+        sum_b += w * (tl_b * num + L * tnum - r * td0) * inv
+    return z * sum_r, (tz_a * sum_r + z * sum_a, tz_b * sum_r + z * sum_b), min_d0
 
 
 class FirstOrderPullUp(ZeroOrderPullUp):
@@ -258,6 +404,7 @@ class FirstOrderPullUp(ZeroOrderPullUp):
     ) -> None:
         super().__init__(task, nominal, switch_k)
         self.nodes = gauss_legendre_unit(n_nodes)
+        self.nodes_list = (tuple(self.nodes[0].tolist()), tuple(self.nodes[1].tolist()))
 
     def _correction(
         self, u: Any, gamma: Any, ddelta: Any, delta: Any, zf: Any, eta0: Any
@@ -277,9 +424,14 @@ class FirstOrderPullUp(ZeroOrderPullUp):
         delta = math.exp(-beta * h)
         dd = math.exp(-beta * h_t) - delta
         u = math.log(v / self.nd.circular_velocity_mps)
-        one = np.array([1.0])
-        corr = self._correction(u * one, gamma * one, dd * one, delta * one, zf * one, eta0 * one)
-        return eta0 + float(corr[0])
+        e0, lam_u, tang, fz = pullup_setup(gamma, dd, zf, self.nd, math)
+        _, (l1u, l1g), min_d0 = first_order_quadrature_scalar(
+            u, gamma, delta, zf, e0, 0.0, lam_u, tang, self.nd, self.nodes_list
+        )
+        eta1 = eta1_nonsingular(eta0, l1u, l1g, lam_u, self.nd)
+        if min_d0 <= 0.0 or fz == 0.0 or not math.isfinite(eta1):
+            return eta0
+        return eta0 + self.nd.epsilon * eta1
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         eta0 = super().command(obs, new_episode)
@@ -308,6 +460,7 @@ class FirstOrderCruise(ZeroOrderCruise):
     def __init__(self, task: str, nominal: Model, n_nodes: int = N_NODES) -> None:
         super().__init__(task, nominal)
         self.nodes = gauss_legendre_unit(n_nodes)
+        self.nodes_list = (tuple(self.nodes[0].tolist()), tuple(self.nodes[1].tolist()))
 
     def _correction(self, u: Any, gamma: Any, delta: Any, zf: Any, eta0: Any) -> np.ndarray:
         fo = cruise_first_order(u, gamma, delta, zf, self.nd, self.nodes)
@@ -323,9 +476,14 @@ class FirstOrderCruise(ZeroOrderCruise):
             return eta0
         delta = math.exp(-self.nd.beta_per_m * h)
         u = math.log(v / self.nd.circular_velocity_mps)
-        one = np.array([1.0])
-        corr = self._correction(u * one, gamma * one, delta * one, zf * one, eta0 * one)
-        return eta0 + float(corr[0])
+        e0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, self.nd)
+        _, (l1u, l1g), min_d0 = first_order_quadrature_scalar(
+            u, gamma, delta, zf, e0, -1.0, lam_u, tang, self.nd, self.nodes_list
+        )
+        eta1 = eta1_nonsingular(eta0, l1u, l1g, lam_u, self.nd)
+        if min_d0 <= 0.0 or gz == 0.0 or not math.isfinite(eta1):
+            return eta0
+        return eta0 + self.nd.epsilon * eta1
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         eta0 = super().command(obs, new_episode)
