@@ -68,6 +68,27 @@ def evaluate_policy_on(
     return run_batch(policy, task, len(cases), options=options, seed=0)
 
 
+def exact_losses(task: str, cases: list[dict[str, float]]) -> dict[str, np.ndarray]:
+    """Exact-optimum velocity loss of each case (``controllers.exact.solve_exact``; NaN if it fails)."""
+    from pathlib import Path
+
+    from controllers.exact import solve_exact
+
+    cache_file = Path(__file__).resolve().parent / "pretrained" / "exact_reference.json"
+    cache = json.loads(cache_file.read_text()) if cache_file.exists() else {}
+    out = []
+    for c in cases:
+        key = f"{task}:{c['entry_altitude_m']:.1f}:{c['entry_velocity_mps']:.2f}:{c['entry_fpa_rad']:.6f}"
+        if key not in cache:
+            sol = solve_exact(
+                task, c["entry_altitude_m"], c["entry_velocity_mps"], c["entry_fpa_rad"]
+            )
+            cache[key] = sol.velocity_loss_mps if sol.success else None
+        out.append(np.nan if cache[key] is None else cache[key])
+    cache_file.write_text(json.dumps(cache, indent=0, sort_keys=True))
+    return {"velocity_loss_mps": np.array(out, dtype=float)}
+
+
 def _summary(res: dict[str, np.ndarray], ref: dict[str, np.ndarray] | None) -> dict[str, Any]:
     loss = res["velocity_loss_mps"]
     out: dict[str, Any] = {
@@ -83,6 +104,29 @@ def _summary(res: dict[str, np.ndarray], ref: dict[str, np.ndarray] | None) -> d
         out["ref_loss_mps"] = [round(float(x), 2) for x in ref["velocity_loss_mps"]]
         out["gap_pct"] = [round(float(x), 2) for x in 100 * (loss / ref["velocity_loss_mps"] - 1)]
     return out
+
+
+def _run_dir(run: str) -> str:
+    """A run directory, or a checkpoint zip (``.../ppo_<step>_steps.zip``) staged as one."""
+    import tempfile
+    from pathlib import Path
+
+    path = Path(run)
+    if path.suffix != ".zip":
+        return run
+    tmp = Path(tempfile.mkdtemp(prefix="ckpt_"))
+    (tmp / "model.zip").symlink_to(path.resolve())
+    norm = path.with_name(path.name.replace("ppo_", "ppo_vecnormalize_").replace(".zip", ".pkl"))
+    if norm.exists():
+        (tmp / "vecnormalize.pkl").symlink_to(norm.resolve())
+    meta = path.parent.parent / "run.json"
+    if meta.exists():
+        import json as _json
+
+        key = _json.loads(meta.read_text())["key"]
+        bound = key["config"].get("residual_bound", 0.5)
+        (tmp / "metadata.yml").write_text(f"variant: {key['variant']}\nresidual_bound: {bound}\n")
+    return str(tmp)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -105,7 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     env = gym.make(TASK_ENV_ID[args.task])
     paper, grid = paper_cases(args.task), grid_cases(args.task)
     refs = None
-    if args.reference:
+    if args.reference == "exact":
+        refs = (exact_losses(args.task, paper), exact_losses(args.task, grid))
+    elif args.reference:
         ref_policy = make_registered(args.reference, args.task, env)
         refs = (
             evaluate_policy_on(ref_policy, args.task, paper),
@@ -113,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     report: dict[str, Any] = {}
     for run in args.runs:
-        pol = make_policy(args.task, env, variant=args.variant, path=run)
+        pol = make_policy(args.task, env, variant=args.variant, path=_run_dir(run))
         rp = evaluate_policy_on(pol, args.task, paper)
         rg = evaluate_policy_on(pol, args.task, grid)
         sp = _summary(rp, None if refs is None else refs[0])
@@ -133,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         if refs is not None:
             gap = np.array(sg["gap_pct"])
-            line += f" gap% mean {gap.mean():.2f} max {gap.max():.2f} min {gap.min():.2f}"
+            line += f" gap% mean {np.nanmean(gap):.2f} max {np.nanmax(gap):.2f} min {np.nanmin(gap):.2f}"
         if "cruise_altitude_error_m" in sg:
             line += f" |alt_err| max {np.abs(sg['cruise_altitude_error_m']).max():.0f} m"
         print(line, flush=True)
