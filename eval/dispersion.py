@@ -259,6 +259,14 @@ def run_dispersion(
         "sigmas": asdict(sigmas),
         "grid_sigma": float(grid_sigma),
         "groups": len(configs),
+        "method": (
+            "entry fpa/speed errors additive normal, exact per sample; density, m/S and "
+            "(L/D)max log-normal factors; density/(m/S) combined exactly into one effective "
+            f"density factor; that factor and the L/D factor rounded to {grid_sigma:g} sigma "
+            "(the rounded values are flown); one vector env per occupied truth cell, all in "
+            "lockstep; guidance on the nominal model; open-loop policies replay eta(t) of "
+            "their nominal-case episode"
+        ),
         "open_loop": [p for p in open_loop if p in policies],
         "policies": {},
     }
@@ -316,7 +324,7 @@ def summary_text(summary: dict[str, Any]) -> str:
     rows = [["policy", "mode", "mean", "p95", "max [m/s]", "success", "failures", "wall [s]"]]
     for name, res in summary["policies"].items():
         if res["status"] != "ok":
-            rows.append([name, res["status"], res["error"][:60], "", "", "", "", ""])
+            rows.append([name, res["status"], "", "", "", "", "", ""])
             continue
         s = res["velocity_loss_mps"]
         fails = {k: v for k, v in res["reasons"].items() if k not in ("exit", "cruise")}
@@ -338,6 +346,9 @@ def summary_text(summary: dict[str, Any]) -> str:
         lines.append("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
+    for name, res in summary["policies"].items():
+        if res["status"] != "ok":
+            lines.append(f"{name} {res['status']}: {res['error']}")
     return "\n".join(lines) + "\n"
 
 

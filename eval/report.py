@@ -253,6 +253,14 @@ def markdown_table(runs: Sequence[CaseRun], task: str) -> str:
                 ]
             rows.append(row)
     parts = [title, ""]
+    truths = sorted({r.truth_atmosphere for r in runs})
+    if truths != ["exponential"] and runs:
+        parts += [
+            f"Truth atmosphere: {', '.join(truths)} (guidance on the nominal exponential model; "
+            "the paper's numbers are for the exponential model, so the differences to the "
+            "paper include the model change).",
+            "",
+        ]
     if not rows:
         parts.append("(no case of this task in this run)")
         return "\n".join(parts) + "\n"
@@ -400,6 +408,9 @@ def terminal_summary(runs: Sequence[CaseRun]) -> str:
             if k == 0:
                 lines.append("  ".join("-" * w for w in widths))
         blocks.append("\n".join(lines))
+    truths = sorted({r.truth_atmosphere for r in runs})
+    if truths and truths != ["exponential"]:
+        blocks.append(f"Truth atmosphere: {', '.join(truths)} (paper numbers: exponential model)")
     missing = _notes(runs)
     if missing:
         blocks.append("Not evaluated:\n" + "\n".join(m[2:] for m in missing))

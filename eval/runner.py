@@ -47,6 +47,7 @@ class Episode:
     compute_s_per_step: float = float("nan")
     total_reward: float = 0.0
     compute_s_total: float = 0.0
+    compute_s_first_step: float = float("nan")
 
 
 def run_episode(
@@ -73,11 +74,15 @@ def run_episode(
     v, g, eta = [info["velocity_mps"]], [info["fpa_rad"]], []
     state, start = None, np.array([True])
     compute = 0.0
+    first = float("nan")
     total = 0.0
     while True:
         c0 = time.perf_counter()
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-        compute += time.perf_counter() - c0
+        dt_compute = time.perf_counter() - c0
+        if not compute and not eta:
+            first = dt_compute
+        compute += dt_compute
         start = np.array([False])
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
@@ -110,6 +115,7 @@ def run_episode(
         compute_s_per_step=compute / steps,
         total_reward=total,
         compute_s_total=compute,
+        compute_s_first_step=first,
     )
 
 

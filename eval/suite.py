@@ -123,6 +123,7 @@ def _episode_result(ep: Episode) -> dict[str, Any]:
         residuals={k: _num(v) for k, v in (fin.get("residuals") or {}).items()},
         compute_s_per_step=_num(ep.compute_s_per_step),
         compute_s_total=_num(ep.compute_s_total),
+        compute_s_first_step=_num(ep.compute_s_first_step),
         penalty_mps=_num(fin.get("penalty_mps")),
         steps=int(ep.time_s.size - 1),
     )
