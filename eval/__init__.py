@@ -1,0 +1,14 @@
+"""Evaluation suite: every policy on the same cases and physics, beside the paper's numbers.
+
+Command line (also ``aeroassist-eval``)::
+
+    python -m eval                      # default suite: the 8 paper cases -> results/
+    python -m eval case --task pullup --entry-altitude-km 85 --entry-velocity-mps 8100 \\
+        --entry-fpa-rad -0.025          # any entry condition
+    python -m eval dispersion --task pullup --n 1000 --seed 0   # Monte Carlo
+
+Modules: :mod:`eval.cases` (paper cases and numbers), :mod:`eval.runner` (rollouts, batched),
+:mod:`eval.suite` (per-policy evaluation with failure isolation), :mod:`eval.report`
+(results.json / Markdown / CSV / figures, atomic writes), :mod:`eval.schema` (the results.json
+contract), :mod:`eval.dispersion` (Monte Carlo).
+"""

@@ -207,6 +207,12 @@ def evaluate_case(
             if name in results and on_policy_done is not None:
                 on_policy_done(name, results[name])
         res = _episode_result(ep)
+        diag = getattr(policy, "diagnostics", None)
+        if callable(diag):  # optional hook: any JSON-able facts a policy wants reported
+            try:
+                res["diagnostics"] = diag()
+            except Exception as exc:  # noqa: BLE001
+                res["diagnostics"] = {"error": f"{type(exc).__name__}: {exc}"}
         res["build_s"] = _num(build_s)
         res["wall_s"] = _num(time.perf_counter() - t0)
         results[name] = res
