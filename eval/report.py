@@ -467,7 +467,13 @@ def write_figures(
                 y = getter(ep)
                 res = run.results[name]
                 label = f"{name} (loss {_f(res['velocity_loss_mps'])} m/s"
-                label += ")" if res["success"] else f", {res['reason']})"
+                err = (res.get("residuals") or {}).get("cruise_altitude_error_m")
+                if res["success"]:
+                    label += ")"
+                elif res["reason"] == "cruise" and err is not None:
+                    label += f", missed cruise altitude by {err / 1e3:+.1f} km)"
+                else:
+                    label += f", failed: {res['reason']})"
                 if quantity == "eta":
                     ax.step(ep.time_s, y, where="post", label=label, **style)
                 else:
