@@ -80,7 +80,7 @@ def run_episode(
         c0 = time.perf_counter()
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
         dt_compute = time.perf_counter() - c0
-        if not compute and not eta:
+        if not eta:
             first = dt_compute
         compute += dt_compute
         start = np.array([False])
