@@ -22,6 +22,8 @@ from aeroassist_env.tasks import (
     REASONS,
     EnvConfig,
     cruise_altitude_m,
+    event_accepted,
+    event_reasons,
     event_values,
     score_terminal,
     validate_entry,
@@ -164,7 +166,8 @@ class AeroassistEnv(gym.Env):
         self.observation_space = _observation_space()
         self.action_space = _action_space()
         self._dt = self.config.control_dt_s / self.config.rk4_substeps
-        self._reasons = _EVENT_REASONS[self.task]
+        self._reasons = event_reasons(self.config)
+        self._n_events = len(self._reasons)
         self._state = (0.0, 0.0, 0.0, 0.0)
         self._time_s = 0.0
         self._entry_velocity = 0.0
@@ -232,12 +235,13 @@ class AeroassistEnv(gym.Env):
                 reason = "crash"  # integration broke down (e.g. V -> 0): not a flyable state
                 break
             ev_new = event_values(new, cfg, self._exit_altitude)
-            fired = [i for i in range(3) if ev_prev[i] < 0.0 <= ev_new[i]]
+            fired = [i for i in range(self._n_events) if ev_prev[i] < 0.0 <= ev_new[i]]
             if fired:
-                reason, tau, new = self._locate(state, eta, fired)
-                self._time_s += tau
-                state = new
-                break
+                reason, tau, located = self._locate(state, eta, fired)
+                if reason:
+                    self._time_s += tau
+                    state = located
+                    break
             state, ev_prev = new, ev_new
             self._time_s += self._dt
         self._state = state
@@ -257,6 +261,7 @@ class AeroassistEnv(gym.Env):
         return self._obs(), reward, terminated, truncated, info
 
     def _locate(self, state: tuple, eta: float, fired: list[int]) -> tuple[str, float, tuple]:
+        """Earliest accepted event among ``fired``: (reason or "" if none, tau, located state)."""
         arrays = tuple(np.array([x]) for x in state)
         best = (math.inf, "", state)
         for i in fired:
@@ -267,7 +272,7 @@ class AeroassistEnv(gym.Env):
             tau, located = locate_crossing(
                 arrays, np.array([eta]), self._dt, event, self.truth_model
             )
-            if tau[0] < best[0]:
+            if tau[0] < best[0] and event_accepted(i, located, self.config, self.truth_model)[0]:
                 best = (float(tau[0]), self._reasons[i], tuple(float(x[0]) for x in located))
         return best[1], best[0], best[2]
 
@@ -400,8 +405,7 @@ class AeroassistCruiseEnv(AeroassistEnv):
     constant-altitude cruise at maximum L/D: gamma = 0 (22a) at the altitude where eta = -1
     holds the flight-path angle constant at the current speed (22b, exact dimensional form:
     (1/2) rho V S C_L*/m = V/r - g/V).  The paper gives no stopping rule for this maneuver
-    (NOTES.md item 7): the episode ends at the first upward crossing of gamma = 0 and the
-    cruise condition is scored there.
+    (NOTES.md item 7); see ``cruise_stop`` below and :mod:`aeroassist_env.tasks`.
 
     ## Action Space
     As :class:`AeroassistPullUpEnv`.
@@ -421,9 +425,14 @@ class AeroassistCruiseEnv(AeroassistEnv):
     Options as the pull-up, without ``exit_altitude_m``.
 
     ## Episode End
-    Terminated at the first upward crossing of gamma = 0 (reason "cruise"; success when
-    |altitude error| <= ``cruise_altitude_tol_m``, default 1 km), crash or skip-out;
-    truncated at ``max_time_s``.  The final ``residuals`` hold ``cruise_condition_residual``
+    Reason "cruise" (``cruise_stop="apex"``, the default): at the first crossing of gamma = 0,
+    in either direction, within ``cruise_altitude_tol_m`` (default 1 km) of the cruise
+    altitude implied by the speed (success), or else at the first downward crossing of
+    gamma = 0, the top of the climb (failure, scored).  The bottom of a dive below the cruise
+    altitude does not end the episode: from the paper's entries it lies 1.3-4.1 km low even
+    at eta = eta_max, so no policy could succeed there.  ``cruise_stop="first-upward"`` ends
+    at the first upward crossing instead.  Also terminated on crash or skip-out; truncated at
+    ``max_time_s``.  The final ``residuals`` hold ``cruise_condition_residual``
     ((V/r - g/V) / ((1/2) rho V S C_L*/m) - 1), ``cruise_altitude_error_m``,
     ``cruise_altitude_m`` (truth model) and ``final_eta``.
 
@@ -431,7 +440,7 @@ class AeroassistCruiseEnv(AeroassistEnv):
     As :class:`AeroassistPullUpEnv` (``exit_altitude_m`` is ignored).
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release (default stopping rule "apex").
     """
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -489,7 +498,7 @@ class AeroassistVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._dt = self.config.control_dt_s / self.config.rk4_substeps
-        self._reason_codes = [REASON_CODE[r] for r in _EVENT_REASONS[self.task]]
+        self._reason_codes = [REASON_CODE[r] for r in event_reasons(self.config)]
         z = np.zeros(num_envs)
         self._state = (z.copy(), z.copy(), z.copy(), z.copy())
         self._time_s = z.copy()
@@ -571,7 +580,7 @@ class AeroassistVectorEnv(VectorEnv):
             reason[broke] = REASON_CODE["crash"]
             ev_new = event_values(new, cfg, self._exit_altitude)
             fired_any = np.zeros(n, dtype=bool)
-            for i in range(3):
+            for i in range(len(self._reason_codes)):
                 fired_any |= (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
             if active.all() and finite.all() and not fired_any.any():  # the common case
                 self._time_s += self._dt
@@ -589,8 +598,9 @@ class AeroassistVectorEnv(VectorEnv):
                     return event_values(s, cfg, self._exit_altitude[idx])[i]
 
                 sub = tuple(x[idx] for x in state)
-                tau, located = locate_crossing(sub, eta[idx], self._dt, event, model.take(idx))
-                better = tau < best_tau[idx]
+                sub_model = model.take(idx)
+                tau, located = locate_crossing(sub, eta[idx], self._dt, event, sub_model)
+                better = (tau < best_tau[idx]) & event_accepted(i, located, cfg, sub_model)
                 sel = idx[better]
                 best_tau[sel] = tau[better]
                 reason[sel] = code

@@ -5,16 +5,28 @@ Two maneuvers from the paper:
 * ``"pullup"``: exit at a specified altitude h_f (terminal condition 7a); the episode ends
   when the vehicle climbs back up through h_f.
 * ``"cruise"``: guidance to an optimal cruise altitude (22a-b).  The paper never says when its
-  cruise simulations stopped (``NOTES.md`` item 7).  Here the episode ends at the first upward
-  crossing of gamma = 0 (22a), and the max-L/D cruise condition (22b) is *scored* there in its
-  exact dimensional form: at gamma = 0 with eta = -1, dgamma/dt = 0, i.e.
+  cruise simulations stopped (``NOTES.md`` item 7).  The cruise condition is the max-L/D
+  condition (22b) in its exact dimensional form: at gamma = 0 with eta = -1, dgamma/dt = 0, i.e.
 
       (1/2) rho(h) V S C_L* / m = V / r - g / V.
 
   The residual reported is ``(V/r - g/V) / ((1/2) rho V S C_L*/m) - 1`` (0 on the cruise
   condition; > 0 means the vehicle is too high, the lift at eta = -1 too weak), and the
-  altitude error is h minus the cruise altitude implied by the final speed
-  (:func:`cruise_altitude_m`, truth model).  Success is ``|altitude error| <= tolerance``.
+  altitude error is h minus the cruise altitude implied by the current speed
+  (:func:`cruise_altitude_m`, truth model).  Stopping rule (``EnvConfig.cruise_stop``):
+
+  - ``"apex"`` (default): the episode ends at the first crossing of gamma = 0 (22a), in either
+    direction, where ``|altitude error| <= cruise_altitude_tol_m`` (success), or otherwise at
+    the first *downward* crossing, the top of the climb (failure, scored).  An upward crossing
+    outside the tolerance (the bottom of a dive below the cruise altitude) does not end it.
+  - ``"first-upward"``: the episode ends at the first upward crossing of gamma = 0 and is
+    scored there (success if within tolerance).
+
+  Why ``"apex"`` is the default: from the paper's Table 2 entries the bottom of the dive lies
+  1.3-4.1 km below the cruise altitude *even with eta = eta_max held from entry*, and the
+  exact optimum of the paper's problem (7b-c) dives, climbs back and meets gamma = 0 from above
+  at the cruise altitude.  Under ``"first-upward"`` no policy, the optimum included, can meet
+  the cruise condition on any paper case (``tests/test_env.py`` checks this).
 
 Failures common to both: crash (the altitude floor), skip-out (leaving the sensible atmosphere
 at the skip-out altitude without meeting the task), timeout (a truncation, not a termination).
@@ -41,11 +53,15 @@ __all__ = [
     "CRUISE_ENVELOPE",
     "cruise_altitude_m",
     "event_values",
+    "event_reasons",
+    "event_accepted",
+    "CRUISE_STOPS",
     "score_terminal",
     "validate_entry",
 ]
 
 TASKS = ("pullup", "cruise")
+CRUISE_STOPS = ("apex", "first-upward")
 # Termination reasons; index 0 means "still flying".
 REASONS = ("", "exit", "cruise", "crash", "skip-out", "timeout")
 REASON_CODE = {name: i for i, name in enumerate(REASONS)}
@@ -134,6 +150,8 @@ class EnvConfig:
         Cruise success tolerance on the altitude error (default 1 km).
     cruise_penalty_mps_per_km : float
         Cruise terminal penalty per km of |altitude error| (default 200 m/s per km).
+    cruise_stop : str
+        Cruise stopping rule, ``"apex"`` (default) or ``"first-upward"`` (module docstring).
     exit_altitude_m : float or None
         Pull-up exit altitude h_f; ``None`` means h_f = entry altitude (the paper's choice).
     envelope : EntryEnvelope or None
@@ -152,6 +170,7 @@ class EnvConfig:
     failure_penalty_mps: float = 2000.0
     cruise_altitude_tol_m: float = 1000.0
     cruise_penalty_mps_per_km: float = 200.0
+    cruise_stop: str = "apex"
     exit_altitude_m: float | None = None
     envelope: EntryEnvelope | None = None
 
@@ -170,6 +189,10 @@ class EnvConfig:
         _check_range("failure_penalty_mps", self.failure_penalty_mps, 0.0, 1e6)
         _check_range("cruise_altitude_tol_m", self.cruise_altitude_tol_m, 0.0, 1e5)
         _check_range("cruise_penalty_mps_per_km", self.cruise_penalty_mps_per_km, 0.0, 1e6)
+        if self.cruise_stop not in CRUISE_STOPS:
+            raise ValueError(
+                f"EnvConfig.cruise_stop must be one of {CRUISE_STOPS}, got {self.cruise_stop!r}"
+            )
         if self.exit_altitude_m is not None:
             _check_exit_altitude(self.exit_altitude_m, self)
 
@@ -287,16 +310,42 @@ def cruise_altitude_m(
     return h
 
 
-def event_values(state: State, cfg: EnvConfig, exit_altitude_m: Any) -> tuple[Any, Any, Any]:
-    """Event functions (task, crash, skip-out): an event occurs when one crosses 0 upward.
+def event_reasons(cfg: EnvConfig) -> tuple[str, ...]:
+    """Termination reason of each entry of :func:`event_values`."""
+    if cfg.task == "pullup":
+        return ("exit", "crash", "skip-out")
+    if cfg.cruise_stop == "apex":
+        return ("cruise", "cruise", "crash", "skip-out")
+    return ("cruise", "crash", "skip-out")
 
-    Task event: pull-up ``h - h_f`` (climbing through the exit altitude), cruise ``gamma``
-    (first upward crossing of gamma = 0, constraint 22a).  Crash: ``floor - h``.  Skip-out:
-    ``h - h_skip``.  Works on floats and numpy arrays.
+
+def event_values(state: State, cfg: EnvConfig, exit_altitude_m: Any) -> tuple[Any, ...]:
+    """Event functions: an event occurs when one crosses 0 upward (see :func:`event_reasons`).
+
+    Pull-up: ``h - h_f`` (climbing through the exit altitude).  Cruise: ``gamma`` (upward
+    crossing of gamma = 0, constraint 22a) and, for the ``"apex"`` rule, ``-gamma`` (downward
+    crossing).  Then crash ``floor - h`` and skip-out ``h - h_skip``.  Floats or numpy arrays.
     """
     _, _, gamma, h = state
-    task_value = h - exit_altitude_m if cfg.task == "pullup" else gamma
-    return task_value, cfg.floor_altitude_m - h, h - cfg.skip_altitude_m
+    crash, skip = cfg.floor_altitude_m - h, h - cfg.skip_altitude_m
+    if cfg.task == "pullup":
+        return h - exit_altitude_m, crash, skip
+    if cfg.cruise_stop == "apex":
+        return gamma, -gamma, crash, skip
+    return gamma, crash, skip
+
+
+def event_accepted(index: int, state: State, cfg: EnvConfig, truth: Model) -> np.ndarray:
+    """Whether located event ``index`` ends the episode (numpy arrays of located states).
+
+    Only the ``"apex"`` rule's upward gamma = 0 crossing is conditional: it ends the episode
+    only within ``cruise_altitude_tol_m`` of the cruise altitude.
+    """
+    _, v, _, h = state
+    if cfg.task == "cruise" and cfg.cruise_stop == "apex" and index == 0:
+        err = h - cruise_altitude_m(v, truth, np, guess_m=h)
+        return np.isfinite(err) & (np.abs(err) <= cfg.cruise_altitude_tol_m)
+    return np.ones(np.shape(h), dtype=bool)
 
 
 def score_terminal(

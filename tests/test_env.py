@@ -41,6 +41,12 @@ def gamma_law(obs: np.ndarray) -> np.ndarray:
     )
 
 
+def bang_law(obs: np.ndarray) -> np.ndarray:
+    """Lift up while descending, full push down while climbing."""
+    gamma = decode_observation(obs).fpa_rad
+    return np.where(gamma < 0, 0.5, -1.0).astype(np.float32).reshape(np.shape(obs)[:-1] + (1,))
+
+
 def fly(env: gym.Env, options: dict, law=gamma_law, seed: int | None = None):
     obs, info = env.reset(seed=seed, options=options)
     traj = [obs]
@@ -182,25 +188,72 @@ def test_return_is_minus_scaled_velocity_loss() -> None:
     assert total == pytest.approx(-info["velocity_loss_mps"] / 100.0, rel=1e-12)
 
 
-def test_cruise_terminates_at_upward_gamma_crossing_and_scores_condition() -> None:
-    env = gym.make(IDS[1])
-    traj, info, term, _ = fly(env, PAPER_CRUISE)
-    assert term and info["reason"] == "cruise"
-    assert info["fpa_rad"] == pytest.approx(0.0, abs=1e-9)
-    res = info["residuals"]
-    # Independent recomputation of the exact dimensional cruise condition (22b).
+def _cruise_condition(info: dict) -> tuple[float, float]:
+    """Independent recomputation of the exact dimensional cruise condition (22b)."""
     m = Model()
     h, v = info["altitude_m"], info["velocity_mps"]
     r = m.planet.radius_m + h
     lift = (
         0.5 * m.atmosphere.density(h, math) * v * m.vehicle.cl_star / m.vehicle.mass_per_area_kgpm2
     )
-    assert res["cruise_condition_residual"] == pytest.approx(
-        (v / r - m.planet.mu_m3ps2 / (r * r * v)) / lift - 1
-    )
-    assert res["cruise_altitude_error_m"] == pytest.approx(h - res["cruise_altitude_m"])
-    assert info["success"] == (abs(res["cruise_altitude_error_m"]) <= 1000.0)
+    residual = (v / r - m.planet.mu_m3ps2 / (r * r * v)) / lift - 1
+    return residual, h - cruise_altitude_m(v, m, math)
+
+
+def test_cruise_first_upward_rule_scores_the_dive_bottom() -> None:
+    env = gym.make(IDS[1], cruise_stop="first-upward")
+    traj, info, term, _ = fly(env, PAPER_CRUISE)
+    assert term and info["reason"] == "cruise"
+    assert info["fpa_rad"] == pytest.approx(0.0, abs=1e-9)
+    assert decode_observation(traj[-2]).fpa_rad < 0  # it was descending: an upward crossing
+    res = info["residuals"]
+    residual, err = _cruise_condition(info)
+    assert res["cruise_condition_residual"] == pytest.approx(residual)
+    assert res["cruise_altitude_error_m"] == pytest.approx(err, abs=1e-3)
+    assert info["success"] == (abs(err) <= 1000.0)
     assert "final_eta" in res
+
+
+@pytest.mark.parametrize("h_km,fpa", [(100, -0.065), (90, -0.054), (80, -0.045), (70, -0.035)])
+def test_first_upward_crossing_is_too_low_on_paper_cases_even_at_eta_max(h_km, fpa) -> None:
+    """Why "apex" is the default rule: holding eta = +eta_max from entry (the hardest pull
+    there is) the dive bottoms out more than the 1 km tolerance below the cruise altitude."""
+    env = gym.make(IDS[1], cruise_stop="first-upward")
+    options = {"entry_altitude_m": h_km * 1e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": fpa}
+    _, info, _, _ = fly(env, options, law=lambda obs: np.array([1.0], dtype=np.float32))
+    assert info["reason"] == "cruise"
+    assert info["residuals"]["cruise_altitude_error_m"] < -1000.0
+
+
+def test_cruise_apex_rule() -> None:
+    # Lift up in the dive, full push down once climbing: the bottom of the dive (below the
+    # cruise altitude) does not end the episode, the top of the short climb does, scored there.
+    env = gym.make(IDS[1])
+    traj, info, term, _ = fly(env, PAPER_CRUISE, bang_law)
+    assert term and info["reason"] == "cruise"
+    assert info["fpa_rad"] == pytest.approx(0.0, abs=1e-9)
+    fpa = decode_observation(traj).fpa_rad
+    assert fpa.min() < 0 and fpa[-2] > 0  # climbed after the dive, then gamma came down to 0
+    residual, err = _cruise_condition(info)
+    assert info["residuals"]["cruise_altitude_error_m"] == pytest.approx(err, abs=1e-3)
+    assert err < -1000.0 and not info["success"]
+
+    # A vehicle levelling off within tolerance ends at that crossing, whichever direction.
+    m = Model()
+    v = 8800.0
+    h_c = cruise_altitude_m(v, m, math)
+    env = gym.make(IDS[1]).unwrapped
+    obs, _ = env.reset(
+        options={"entry_altitude_m": h_c + 300.0, "entry_velocity_mps": v, "entry_fpa_rad": -0.001}
+    )
+    k = 0
+    while True:
+        obs, _, term, trunc, info = env.step(np.array([1.0 / 3.0], dtype=np.float32))
+        k += 1
+        if term or trunc:
+            break
+    assert info["reason"] == "cruise" and info["success"]
+    assert abs(info["residuals"]["cruise_altitude_error_m"]) <= 1000.0
 
 
 @pytest.mark.parametrize("atmosphere", ["exponential", "us76"])
@@ -440,7 +493,8 @@ def test_vector_env_equals_scalar_env(env_id, options) -> None:
     finals = [None] * n
     steps = 0
     while not done.all():
-        actions = gamma_law(vobs) * (1 + 0.1 * np.sin(steps))
+        law = gamma_law if "PullUp" in env_id else bang_law  # cruise: dive, climb, apex
+        actions = law(vobs) * (1 + 0.1 * np.sin(steps))
         vobs, vr, vterm, vtrunc, vinfo = venv.step(actions)
         for i, e in enumerate(scalars):
             if done[i]:
@@ -462,7 +516,8 @@ def test_vector_env_equals_scalar_env(env_id, options) -> None:
             else:
                 assert np.allclose(vobs[i], o, atol=1e-6)
         steps += 1
-    assert all(f["reason"] in ("exit", "cruise") for f in finals)
+    reasons = [f["reason"] for f in finals]
+    assert reasons.count("exit") + reasons.count("cruise") >= 3, reasons
 
 
 def test_vector_env_next_step_autoreset() -> None:
@@ -550,6 +605,7 @@ def test_bad_reset_options_raise_naming_the_field(options, field) -> None:
         ({"atmosphere": "mars"}, "atmosphere"),
         ({"density_scale": -1.0}, "density_scale"),
         ({"bogus": 1}, "bogus"),
+        ({"cruise_stop": "never"}, "cruise_stop"),
     ],
 )
 def test_bad_config_raises_naming_the_field(kwargs, field) -> None:
