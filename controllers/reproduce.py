@@ -100,15 +100,21 @@ def run_table1(model: Model | None = None, laws: tuple[str, ...] = LAWS) -> dict
     return out
 
 
-def run_table2(model: Model | None = None, laws: tuple[str, ...] = LAWS) -> dict:
-    """Table 2 at the env's terminal event (first upward gamma = 0 crossing)."""
+def run_table2(
+    model: Model | None = None, laws: tuple[str, ...] = LAWS, cruise_stop: str = "first-upward"
+) -> dict:
+    """Table 2 at the env's terminal event under ``cruise_stop`` ("first-upward" | "apex")."""
     model = nominal_model() if model is None else model
     out: dict = {}
     for h_km, case in TABLE2_CASES.items():
         row = out.setdefault(h_km, {})
         for law in laws:
             ep = run_episode(
-                make_law(law, "cruise", model), "cruise", _options(case), nominal=model
+                make_law(law, "cruise", model),
+                "cruise",
+                _options(case),
+                nominal=model,
+                cruise_stop=cruise_stop,
             )
             f = ep.final
             res = f["residuals"]
