@@ -278,8 +278,10 @@ def run_dispersion(
             env = gym.make(ENV_ID[task])
             try:
                 policy = factory(task, env)
+                # The undispersed case first: the reference for the spread (and, for open-loop
+                # policies, the schedule they replay).
+                nominal_ep = run_episode(policy, task, case.options(), env=env)
                 if name in open_loop:
-                    nominal_ep = run_episode(policy, task, case.options(), env=env)
                     policy = OpenLoopPolicy(
                         nominal_ep.time_s,
                         nominal_ep.eta,
@@ -287,7 +289,9 @@ def run_dispersion(
                     )
             finally:
                 env.close()
+            t1 = time.perf_counter()
             out = run_batch(policy, task, n, options, configs=configs, group=samples.group)
+            batch_s = time.perf_counter() - t1
         except PolicyUnavailable as exc:
             summary["policies"][name] = _failed("missing", str(exc))
             continue
@@ -298,6 +302,15 @@ def run_dispersion(
         res["status"] = "ok"
         res["mode"] = "open-loop replay of the nominal optimum" if name in open_loop else "feedback"
         res["wall_s"] = time.perf_counter() - t0
+        res["batch_wall_s"] = batch_s
+        fin = nominal_ep.final
+        res["nominal"] = {
+            "velocity_loss_mps": fin.get("velocity_loss_mps"),
+            "maneuver_time_s": fin.get("maneuver_time_s"),
+            "success": bool(fin.get("success")),
+            "reason": fin.get("reason"),
+            "residuals": dict(fin.get("residuals") or {}),
+        }
         summary["policies"][name] = res
         for key, val in out.items():
             if np.ndim(val) == 1:
@@ -321,10 +334,12 @@ def summary_text(summary: dict[str, Any]) -> str:
         f"Dispersion {summary['task']}: n={summary['n']} seed={summary['seed']} "
         f"truth={summary['truth_atmosphere']} groups={summary['groups']} sigmas={summary['sigmas']}"
     )
-    rows = [["policy", "mode", "mean", "p95", "max [m/s]", "success", "failures", "wall [s]"]]
+    rows = [
+        ["policy", "mode", "nominal", "mean", "p95", "max [m/s]", "success", "failures", "wall [s]"]
+    ]
     for name, res in summary["policies"].items():
         if res["status"] != "ok":
-            rows.append([name, res["status"], "", "", "", "", "", ""])
+            rows.append([name, res["status"], "", "", "", "", "", "", ""])
             continue
         s = res["velocity_loss_mps"]
         fails = {k: v for k, v in res["reasons"].items() if k not in ("exit", "cruise")}
@@ -332,6 +347,7 @@ def summary_text(summary: dict[str, Any]) -> str:
             [
                 name,
                 "open-loop" if res["mode"] != "feedback" else "feedback",
+                f"{res['nominal']['velocity_loss_mps']:.1f}",
                 f"{s['mean']:.1f}",
                 f"{s['p95']:.1f}",
                 f"{s['max']:.1f}",
