@@ -8,9 +8,8 @@ Prints, for the eight paper cases (Table 1 pull-ups, Table 2 cruise cases):
   warm from the zero-order closed loop ("auto", when ``controllers.zero_order`` imports), and
   re-solve from a neighbouring case's solution (entry +10 m/s, +1 mrad: the receding-horizon /
   dispersion use);
-* replay discrepancy: ExactPolicy in the env (pull-up) or :func:`controllers.exact.replay`
-  (cruise, whose env episode ends at the first upward gamma = 0 crossing, before the cruise
-  point), and the env's own cruise result;
+* replay discrepancy: ExactPolicy flown in the env (RK4, 1 s hold, event location) vs the
+  optimizer's loss;
 * the mesh convergence study (loss vs number of intervals);
 * the receding-horizon variant's cost and result (nominal and US76 truth);
 * the zero-/first-order laws' per-call cost (when importable) and the ratio.
@@ -34,7 +33,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 from aeroassist_env.params import Model  # noqa: E402
-from controllers.exact import make_policy, replay, solve_exact  # noqa: E402
+from controllers.exact import make_policy, solve_exact  # noqa: E402
 from controllers.indirect import solve_indirect  # noqa: E402
 from eval.runner import ENV_ID, run_episode  # noqa: E402
 
@@ -85,22 +84,10 @@ def main() -> None:
         near = solve_exact(task, h, v + 10.0, g + 1e-3, warm_start="simple")
         res, t_res = timed(lambda c=case, w=near: solve_exact(*c, warm_start=w), repeats)
         ind, t_ind = timed(lambda d=cold: solve_indirect(d, model), repeats)
-        if task == "pullup":
-            env = gym.make(ENV_ID[task])
-            ep = run_episode(make_policy(task, env), task, options(h, v, g), env=env)
-            replay_loss = ep.final["velocity_loss_mps"]
-            env_note = ""
-        else:
-            replay_loss = v - replay(cold, model)[-1, 0]
-            env = gym.make(ENV_ID[task])
-            ep = run_episode(make_policy(task, env), task, options(h, v, g), env=env)
-            res_c = ep.final["residuals"]
-            env_note = (
-                "env episode ends at first gamma=0 crossing: "
-                f"loss {ep.final['velocity_loss_mps']:.1f}, "
-                f"altitude error {res_c['cruise_altitude_error_m'] / 1e3:.2f} km, "
-                f"success {ep.final['success']}"
-            )
+        env = gym.make(ENV_ID[task])
+        ep = run_episode(make_policy(task, env), task, options(h, v, g), env=env)
+        replay_loss = ep.final["velocity_loss_mps"]
+        env_note = "" if ep.final["success"] else f"env replay failed: {ep.final['reason']}"
         row = {
             "task": task,
             "entry_altitude_km": h / 1e3,

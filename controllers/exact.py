@@ -32,16 +32,15 @@ is accurate on the env's 1 s grid.
 Replay.  The env holds eta constant over each control interval [k dt, (k+1) dt].  The policy
 therefore commands the *mean* of the optimal eta(t) over the coming interval (Gauss-Legendre
 integral of the piecewise-quadratic control), which reproduces the optimizer's loss in the env
-to <= 2e-3 m/s on the paper pull-ups and, with :func:`replay`, to <= 0.015 m/s on the cruise
-cases; holding the sampled eta(t_k) instead would be first-order in dt.
+to <= 2e-3 m/s on the paper pull-ups and to <= 0.015 m/s on the cruise cases; holding the
+sampled eta(t_k) instead would be first-order in dt.
 
 Cruise and the env.  The optimum of (7b-c) dives below the cruise altitude, crosses gamma = 0
 upward at the bottom of the dive, climbs and reaches gamma = 0 again (from above, eta_f ~ -2.41)
-at the cruise altitude.  The env's cruise episode ends at the *first* upward gamma = 0 crossing
-(NOTES.md item 7), i.e. at the bottom of that dive, so replaying the optimum in the cruise env
-ends early, 2.6-5.2 km below the cruise altitude.  Requiring the first crossing to be the cruise
-point (``SolverOptions.cruise_first_crossing``) makes the four paper cruise cases infeasible
-even with eta = eta_max throughout.
+at the cruise altitude.  The env's default cruise stopping rule ("apex") therefore lets the
+bottom of a dive pass and ends at the cruise point.  Requiring the *first* upward crossing to be
+the cruise point (``SolverOptions.cruise_first_crossing``, the env's ``cruise_stop=
+"first-upward"``) makes the four paper cruise cases infeasible even with eta = eta_max.
 """
 
 from __future__ import annotations
@@ -74,7 +73,6 @@ __all__ = [
     "ExactPolicy",
     "RecedingHorizonExactPolicy",
     "make_policy",
-    "replay",
     "Guess",
     "scaled_rhs_function",
     "terminal_functions",
@@ -787,28 +785,6 @@ def solve_exact(
                     retry, solve_time_s=spent, message=retry.message + " (fallback guess)"
                 )
     return sol
-
-
-def replay(sol: ExactSolution, model: Model, control_dt_s: float = 1.0) -> np.ndarray:
-    """Fly ``sol`` open loop as the env does: eta held over each control interval at its mean
-    over that interval, one :func:`aeroassist_env.dynamics.rk4_step` per interval, the last
-    (partial) interval ending exactly at t_f.  Returns the (V, gamma, h) history on that grid
-    (times 0, dt, 2 dt, ..., t_f).  Unlike the env, it does not stop at an earlier event: this
-    is the consistency check for the cruise optimum, whose trajectory crosses gamma = 0 upward
-    at the bottom of its dive before reaching the cruise point (the env ends the episode there).
-    """
-    if sol.t_s.size == 0:
-        raise ValueError("solution holds no trajectory")
-    h, v, g = sol.entry
-    state = (0.0, v, g, h)
-    edges = np.arange(0.0, sol.t_f_s, control_dt_s)
-    edges = np.append(edges, sol.t_f_s)
-    rows = [(v, g, h)]
-    for t0, t1 in zip(edges[:-1], edges[1:], strict=True):
-        eta = float(sol.mean_eta(np.array(t0), np.array(t1)))
-        state = rk4_step(state, eta, float(t1 - t0), model, math)
-        rows.append((state[1], state[2], state[3]))
-    return np.array(rows)
 
 
 # --------------------------------------------------------------------------------------------

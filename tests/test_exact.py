@@ -13,14 +13,13 @@ import pytest
 
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.params import Model, Vehicle
-from aeroassist_env.tasks import REASON_CODE, EnvConfig, cruise_altitude_m, score_terminal
+from aeroassist_env.tasks import REASON_CODE, EnvConfig, score_terminal
 from controllers.exact import (
     ExactPolicy,
     RecedingHorizonExactPolicy,
     Scaling,
     SolverOptions,
     make_policy,
-    replay,
     solve_exact,
 )
 from controllers.indirect import hamiltonian_functions, solve_indirect
@@ -146,15 +145,17 @@ def test_replay_in_env_reproduces_optimum(pullup_90):
     assert abs(ep.final["maneuver_time_s"] - pullup_90.t_f_s) < 1.0
 
 
-def test_replay_cruise_reaches_cruise_point(cruise_70):
-    """The cruise optimum flown with the env's integrator and 1 s hold reaches gamma = 0 at the
-    cruise altitude with the optimizer's loss (the env itself stops earlier: see replay())."""
-    model = Model()
-    hist = replay(cruise_70, model)
-    v, g, h = hist[-1]
-    assert abs((9000.0 - v) - cruise_70.velocity_loss_mps) < 0.5
-    assert abs(g) < 1e-4
-    assert abs(h - cruise_altitude_m(v, model, math, guess_m=h)) < 50.0
+def test_replay_cruise_in_env_reaches_cruise_point(cruise_70):
+    """The cruise optimum flown in the env (RK4, 1 s hold, event location) dives, climbs back and
+    ends at the cruise point (the 'apex' stopping rule) with the optimizer's loss."""
+    env = gym.make(ENV_ID["cruise"])
+    options = {"entry_altitude_m": 70e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.035}
+    ep = run_episode(make_policy("cruise", env), "cruise", options, env=env)
+    assert ep.final["reason"] == "cruise" and ep.final["success"]
+    assert abs(ep.final["velocity_loss_mps"] - cruise_70.velocity_loss_mps) < 0.5
+    assert abs(ep.final["maneuver_time_s"] - cruise_70.t_f_s) < 1.0
+    assert abs(ep.final["residuals"]["cruise_altitude_error_m"]) < 50.0
+    assert ep.fpa_rad.min() < -0.01  # it did dive below before reaching the cruise point
     # The NLP's terminal state meets the env's own cruise-condition residual (22b).
     final = tuple(np.array([x]) for x in (0.0, *cruise_70.states[-1]))
     scored = score_terminal(
