@@ -82,25 +82,32 @@ def _mapped_nodes(
     d: np.ndarray,
     z: np.ndarray,
     e0: np.ndarray,
-    b: np.ndarray,
+    eta_f: float,
     A2: float,
     nodes: tuple,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Quadrature nodes/weights in s = z/z_f on [0, 1], graded into the end layers of 1/delta0.
 
-    The integrand of (35) carries 1/delta0(z), and delta0 grows by up to two orders of magnitude
-    from the ends of the arc to its lowest point: near an end 1/delta0 ~ 1/(l + |s - s_end|),
-    with the layer width l = delta0 / |d delta0/ds| = delta0 / (|gamma0| z_f) as small as 1e-3.
-    The substitution t = ln((l0 + s) / (l1 + 1 - s)) makes (l0 + s)^-1 (l1 + 1 - s)^-1 constant,
-    so Gauss-Legendre in t converges fast; for wide layers (l >> 1) it tends to the plain rule.
+    The integrand of (35) carries 1/delta0(z), and delta0 grows by up to 400x from the ends of
+    the arc to its lowest point: near an end 1/delta0 ~ 1/(l + |s - s_end|), with a layer
+    width l = delta0 / |d delta0/ds| as small as 1e-4 (or sqrt(2 delta0 / delta0'') where the
+    slope vanishes, the cruise's gamma_f = 0).  The substitution
+    t = ln((l0 + s) / (l1 + 1 - s)) makes (l0 + s)^-1 (l1 + 1 - s)^-1 constant, so
+    Gauss-Legendre in t converges fast; for wide layers (l >> 1) it tends to the plain rule.
     The layer widths are treated as constants (the rule is exact in the limit, so lambda_1 is
     the quadrature of the derivative, not the derivative of the rule).
     """
     t_hat, w_hat = nodes
+    b = eta_f - e0
     g1 = g + A2 * z * (e0 + 0.5 * b)  # gamma0 and delta0 at s = 1
     d1 = d - g * z - A2 * z * z * (0.5 * e0 + b / 6.0)
-    l0 = np.clip(np.abs(d) / (np.abs(g) * z + 1e-300), 1e-9, 1e3)
-    l1 = np.clip(np.abs(d1) / (np.abs(g1) * z + 1e-300), 1e-9, 1e3)
+    # delta0' = -gamma0 z_f, delta0'' = -A2 eta z_f^2 (per unit s): l = delta0 / (|delta0'|
+    # + sqrt(delta0 |delta0''| / 2)) covers a linear end (l = delta/|delta'|) and a quadratic
+    # one (the cruise ends at the bottom of delta0 with gamma_f = 0: l = sqrt(2 delta/delta'')).
+    l0 = np.abs(d) / (np.abs(g) * z + np.sqrt(0.5 * np.abs(d * A2 * e0) * z * z) + 1e-300)
+    l1 = np.abs(d1) / (np.abs(g1) * z + np.sqrt(0.5 * np.abs(d1 * A2 * eta_f) * z * z) + 1e-300)
+    l0 = np.clip(l0, 1e-9, 1e3)
+    l1 = np.clip(l1, 1e-9, 1e3)
     p0 = np.log(l0 / (l1 + 1.0))
     p1 = np.log((l0 + 1.0) / l1)
     e = np.exp(p0 + (p1 - p0) * t_hat)
@@ -152,7 +159,7 @@ def first_order_quadrature(
     )
     b = eta_f - e0
     tb = -te
-    s, w = _mapped_nodes(g, d, z, e0, b, A2, nodes)
+    s, w = _mapped_nodes(g, d, z, e0, eta_f, A2, nodes)
     s2 = s * s
     s3 = s2 * s
     w1 = e0 * s + b * (0.5 * s2)
@@ -325,8 +332,10 @@ def first_order_quadrature_scalar(
     b = eta_f - e0
     g1 = g + A2 * z * (e0 + 0.5 * b)
     d1 = d - g * z - A2 * z * z * (0.5 * e0 + b / 6.0)
-    l0 = min(max(abs(d) / (abs(g) * z + 1e-300), 1e-9), 1e3)
-    l1 = min(max(abs(d1) / (abs(g1) * z + 1e-300), 1e-9), 1e3)
+    l0 = abs(d) / (abs(g) * z + math.sqrt(0.5 * abs(d * A2 * e0)) * z + 1e-300)
+    l1 = abs(d1) / (abs(g1) * z + math.sqrt(0.5 * abs(d1 * A2 * eta_f)) * z + 1e-300)
+    l0 = min(max(l0, 1e-9), 1e3)
+    l1 = min(max(l1, 1e-9), 1e3)
     p0 = math.log(l0 / (l1 + 1.0))
     dp = math.log((l0 + 1.0) / l1) - p0
     jac = dp / (1.0 + l0 + l1)

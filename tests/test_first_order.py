@@ -1,0 +1,259 @@
+"""First-order laws: lambda_1 = dP1/dx by finite differences, P1 (35) against an independent
+adaptive quadrature along the printed open-loop solution, quadrature convergence, the
+non-singular form of (30), the scalar and batch kernels, the perturbation term g(x) of (2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from aeroassist_env.dynamics import eom
+from aeroassist_env.observation import encode_observation
+from aeroassist_env.params import Model, nondimensional
+from controllers import first_order as fo
+from controllers import zero_order as zo
+from eval.runner import run_batch, run_episode
+
+ND = nondimensional(Model())
+NODES_REF = fo.gauss_legendre_unit(64)
+
+# (u, gamma, delta, delta_f) pull-up states: entry, descending, bottom, climbing, near exit.
+PULLUP_STATES = [
+    (ND.u(8200.0), -0.02, ND.delta(90e3), ND.delta(90e3)),
+    (ND.u(8150.0), -0.01, ND.delta(85e3), ND.delta(90e3)),
+    (ND.u(8150.0), -0.02, ND.delta(95e3), ND.delta(100e3)),
+    (ND.u(8100.0), 0.01, ND.delta(80e3), ND.delta(90e3)),
+    (ND.u(8100.0), 0.015, ND.delta(88e3), ND.delta(90e3)),
+    (ND.u(8100.0), 0.0, ND.delta(75e3), ND.delta(70e3 + 10e3)),
+]
+# (u, gamma, delta) cruise states.
+CRUISE_STATES = [
+    (ND.u(9000.0), -0.054, ND.delta(90e3)),
+    (ND.u(9000.0), -0.035, ND.delta(70e3)),
+    (ND.u(8900.0), -0.02, ND.delta(75e3)),
+    (ND.u(8850.0), -0.005, ND.delta(72e3)),
+]
+
+
+def _arr(x):
+    return np.array([x], dtype=float)
+
+
+def _pullup_zf(gamma, ddelta):
+    r = zo.positive_real_roots(zo.quartic_coefficients(_arr(gamma), _arr(ddelta), ND.A2))[0]
+    r = r[np.isfinite(r)]
+    return float(r[zo.pullup_exit_climbing(gamma, ddelta, r)].min())
+
+
+def _cruise_zf(u, gamma, delta):
+    r = zo.positive_real_roots(zo.cubic_coefficients(_arr(u), _arr(gamma), _arr(delta), ND))[0]
+    r = r[np.isfinite(r)]
+    return float(r[np.argmin(zo.cruise_cost(u, gamma, r, ND))])
+
+
+def _pullup(u, gamma, delta, delta_f, nodes=NODES_REF):
+    """P1 and lambda_1 with z_f re-solved from (18) at this state (so P1 is a state function)."""
+    zf = _pullup_zf(gamma, delta_f - delta)
+    return fo.pullup_first_order(
+        _arr(u), _arr(gamma), _arr(delta_f - delta), _arr(delta), _arr(zf), ND, nodes
+    )
+
+
+def _cruise(u, gamma, delta, nodes=NODES_REF):
+    zf = _cruise_zf(u, gamma, delta)
+    return fo.cruise_first_order(_arr(u), _arr(gamma), _arr(delta), _arr(zf), ND, nodes)
+
+
+# ---------------------------------------------------------------- lambda_1 = dP1/dx (36)
+@pytest.mark.parametrize("state", PULLUP_STATES)
+def test_pullup_lambda1_matches_finite_differences(state):
+    u, g, d, df = state
+    res = _pullup(u, g, d, df)
+    assert res["ok"][0]
+    for key, idx, step in (("lambda1_u", 0, 1e-6), ("lambda1_gamma", 1, 1e-7)):
+        xp, xm = [u, g], [u, g]
+        xp[idx] += step
+        xm[idx] -= step
+        fd = (_pullup(*xp, d, df)["P1"][0] - _pullup(*xm, d, df)["P1"][0]) / (2 * step)
+        assert res[key][0] == pytest.approx(fd, rel=2e-6, abs=1e-6 * abs(res["P1"][0]) + 1e-9)
+
+
+@pytest.mark.parametrize("state", CRUISE_STATES)
+def test_cruise_lambda1_matches_finite_differences(state):
+    u, g, d = state
+    res = _cruise(u, g, d)
+    assert res["ok"][0]
+    for key, idx, step in (("lambda1_u", 0, 1e-6), ("lambda1_gamma", 1, 1e-7)):
+        xp, xm = [u, g], [u, g]
+        xp[idx] += step
+        xm[idx] -= step
+        fd = (_cruise(*xp, d)["P1"][0] - _cruise(*xm, d)["P1"][0]) / (2 * step)
+        assert res[key][0] == pytest.approx(fd, rel=2e-6, abs=1e-9)
+
+
+# ---------------------------------------------------------------- P1 (35) independently
+def _r1(sol):
+    """Integrand of (35) from an open-loop solution dict (e^{-2u}, NOTES.md item 1)."""
+    e = np.exp(-2 * sol["u"])
+    return (-sol["lambda_u"] * sol["gamma"] * e + sol["lambda_gamma"] * (1 - e)) / sol["delta"]
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_p1_against_adaptive_quadrature_of_printed_open_loop(k):
+    u, g, d, df = PULLUP_STATES[k]
+    zf = _pullup_zf(g, df - d)
+    ref, _ = quad(lambda z: _r1(zo.pullup_open_loop(z, u, g, d, df, zf, ND)), 0, zf,
+                  epsabs=0, epsrel=1e-12, limit=200)  # fmt: skip
+    assert _pullup(u, g, d, df)["P1"][0] == pytest.approx(ref, rel=1e-9)
+    u, g, d = CRUISE_STATES[k]
+    zf = _cruise_zf(u, g, d)
+    ref, _ = quad(lambda z: _r1(zo.cruise_open_loop(z, u, g, d, zf, ND)), 0, zf,
+                  epsabs=0, epsrel=1e-12, limit=200)  # fmt: skip
+    assert _cruise(u, g, d)["P1"][0] == pytest.approx(ref, rel=1e-9)
+
+
+def _trajectory_states(task):
+    """States met in closed loop on the paper cases (every 10th step)."""
+    opts = {
+        "pullup": [(h, 8200.0, -0.02) for h in (100e3, 90e3, 80e3, 70e3)],
+        "cruise": [(100e3, 9000.0, -0.065), (90e3, 9000.0, -0.054), (70e3, 9000.0, -0.035)],
+    }[task]
+    out = []
+    for h, v, g in opts:
+        kw = {"cruise_stop": "first-upward"} if task == "cruise" else {}
+        opt = {"entry_altitude_m": h, "entry_velocity_mps": v, "entry_fpa_rad": g}
+        ep = run_episode(zo.make_policy(task, None), task, opt, **kw)
+        for j in range(0, len(ep.time_s) - 2, 10):
+            out.append(
+                (ND.u(ep.velocity_mps[j]), ep.fpa_rad[j], ND.delta(ep.altitude_m[j]), ND.delta(h))
+            )
+    return out
+
+
+@pytest.mark.parametrize("task", ["pullup", "cruise"])
+def test_quadrature_converged_at_default_node_count(task):
+    """The convergence study behind N_NODES (``python -m controllers.reproduce`` prints it): on
+    states of the paper trajectories lambda_1 with N_NODES = 16 is within 1e-4 of the 64-node
+    value (measured 2.5e-5 cruise, 5e-9 pull-up; 12 nodes give 1e-3 and 9e-7)."""
+    nodes = fo.gauss_legendre_unit(fo.N_NODES)
+    worst = 0.0
+    for u, g, d, df in _trajectory_states(task):
+        if task == "pullup":
+            if df <= d and g >= 0:
+                continue
+            a, b = _pullup(u, g, d, df, nodes), _pullup(u, g, d, df)
+        else:
+            a, b = _cruise(u, g, d, nodes), _cruise(u, g, d)
+        for key in ("lambda1_u", "lambda1_gamma"):
+            scale = abs(b["lambda1_u"][0]) + abs(b["lambda1_gamma"][0])
+            worst = max(worst, abs(a[key][0] - b[key][0]) / scale)
+    assert worst < (1e-7 if task == "pullup" else 1e-4)
+
+
+# ---------------------------------------------------------------- (30) and kernels
+def test_eta1_nonsingular_equals_printed_30_and_is_finite_at_lambda0gamma_zero():
+    rng = np.random.default_rng(5)
+    lam0u = -1.0 - 0.1 * rng.random(20)
+    eta0 = rng.uniform(-2, 2, 20)
+    l1u, l1g = rng.normal(size=20), rng.normal(size=20)
+    lam0g = 2 * ND.A1 / ND.A2 * lam0u * eta0  # (11)
+    printed = eta0 * (l1g / lam0g - l1u / lam0u)  # (30)
+    np.testing.assert_allclose(fo.eta1_nonsingular(eta0, l1u, l1g, lam0u, ND), printed, rtol=1e-10)
+    at_end = fo.eta1_nonsingular(0.0, 1.0, 2.0, -1.0, ND)  # eta0 = lambda_0gamma = 0 at the exit
+    assert at_end == pytest.approx(-ND.A2 * 2.0 / (2 * ND.A1))
+
+
+def test_scalar_kernel_equals_batch_kernel():
+    nodes = fo.gauss_legendre_unit(fo.N_NODES)
+    nl = (tuple(nodes[0]), tuple(nodes[1]))
+    for u, g, d, df in PULLUP_STATES:
+        zf = _pullup_zf(g, df - d)
+        batch = fo.pullup_first_order(_arr(u), _arr(g), _arr(df - d), _arr(d), _arr(zf), ND, nodes)
+        e0, lam_u, tang, _ = fo.pullup_setup(g, df - d, zf, ND, math)
+        p1, (du, dg), _ = fo.first_order_quadrature_scalar(
+            u, g, d, zf, e0, 0.0, lam_u, tang, ND, nl
+        )
+        assert p1 == pytest.approx(batch["P1"][0], rel=1e-12)
+        assert du == pytest.approx(batch["lambda1_u"][0], rel=1e-11)
+        assert dg == pytest.approx(batch["lambda1_gamma"][0], rel=1e-11, abs=1e-12)
+    for u, g, d in CRUISE_STATES:
+        zf = _cruise_zf(u, g, d)
+        batch = fo.cruise_first_order(_arr(u), _arr(g), _arr(d), _arr(zf), ND, nodes)
+        e0, lam_u, tang, _ = fo.cruise_setup(u, g, d, zf, ND)
+        p1, (du, dg), _ = fo.first_order_quadrature_scalar(
+            u, g, d, zf, e0, -1.0, lam_u, tang, ND, nl
+        )
+        assert p1 == pytest.approx(batch["P1"][0], rel=1e-12)
+        assert du == pytest.approx(batch["lambda1_u"][0], rel=1e-11)
+        assert dg == pytest.approx(batch["lambda1_gamma"][0], rel=1e-11)
+
+
+# ---------------------------------------------------------------- model assumptions
+def test_perturbation_term_uses_exp_minus_2u_and_small_eps_is_not_small_high_up():
+    """NOTES.md items 1 and 6.  From eom (1): (dgamma/dt)/(dz/dt) - A2 eta is the eps-term of
+    (2c); it matches eps (1 - e^{-2u}) / delta to O(h/R_e), not the OCR's eps (1 - eps^{-2u})."""
+    model = Model()
+    for h in (70e3, 100e3):
+        # r ~ R_e in (2c) makes an O(h/R_e) error, amplified by 1/(1 - e^{-2u}) (~4 % at 9 km/s)
+        v, gamma = 9000.0, 1e-4
+        d, u = ND.delta(h), ND.u(v)
+        _, dv, dg, _ = eom((0.0, v, gamma, h), 0.0, model, math)
+        dz_dt = ND.beta_per_m * d * v * math.sin(gamma) / gamma
+        term = dg / dz_dt
+        assert term == pytest.approx(ND.epsilon * (1 - math.exp(-2 * u)) / d, rel=0.06)
+        ocr = ND.epsilon * (1 - ND.epsilon ** (-2 * u)) / d
+        assert abs(ocr - term) > abs(term)
+        du_dz = (dv / v) / dz_dt + ND.A1  # minus the aerodynamic part of (2b) at eta = 0
+        assert du_dz == pytest.approx(-ND.epsilon * gamma * math.exp(-2 * u) / d, rel=0.05)
+    ratio = {
+        h: ND.epsilon * (1 - math.exp(-2 * ND.u(8200.0))) / ND.delta(h) / ND.A2
+        for h in (70e3, 90e3, 100e3)
+    }
+    assert ratio[100e3] > 10 and 3 < ratio[90e3] < 10 and ratio[70e3] < 0.5
+
+
+# ---------------------------------------------------------------- policies
+@pytest.mark.parametrize("task", ["pullup", "cruise"])
+def test_first_order_batch_equals_single(task):
+    cases = {
+        "pullup": [(90e3, 8200.0, -0.02), (80e3, 8200.0, -0.02)],
+        "cruise": [(90e3, 9000.0, -0.054), (70e3, 9000.0, -0.035)],
+    }[task]
+    keys = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad")
+    opts = {k: np.array([c[i] for c in cases]) for i, k in enumerate(keys)}
+    kw = {"cruise_stop": "first-upward"} if task == "cruise" else {}
+    batch = run_batch(fo.make_policy(task, None), task, len(cases), opts, seed=0, **kw)
+    for k, c in enumerate(cases):
+        single = run_episode(
+            fo.make_policy(task, None), task, dict(zip(keys, c, strict=True)), **kw
+        )
+        assert batch["velocity_loss_mps"][k] == pytest.approx(
+            single.final["velocity_loss_mps"], abs=1e-3
+        )
+
+
+def test_first_order_bad_states_defined():
+    pu = fo.FirstOrderPullUp("pullup", Model())
+    cr = fo.FirstOrderCruise("cruise", Model())
+    states = [
+        (95e3, 8000.0, 0.02, 90e3),
+        (90e3, 8000.0, 0.0, 90e3),
+        (60e3, 8000.0, -0.3, 90e3),
+        (89.9e3, 8000.0, 0.0, 90e3),
+        (120e3, 9000.0, 0.0, 70e3),
+        (80e3, 0.0, -0.02, 70e3),
+    ]
+    obs = np.stack([encode_observation(h, v, g, ht, 1.0) for h, v, g, ht in states])
+    for pol in (pu, cr):
+        a, _ = pol.predict(obs, episode_start=np.ones(len(states), dtype=bool))
+        assert np.all(np.isfinite(a))
+        for o in obs:
+            a1, _ = pol.predict(o, episode_start=np.array([True]))
+            assert np.all(np.isfinite(a1))
+    with pytest.raises(ValueError, match="n_nodes"):
+        fo.FirstOrderPullUp("pullup", Model(), n_nodes=0)
+    with pytest.raises(ValueError, match="task"):
+        fo.make_policy("orbit", None)
