@@ -110,10 +110,14 @@ def _mapped_nodes(
     l1 = np.clip(l1, 1e-9, 1e3)
     p0 = np.log(l0 / (l1 + 1.0))
     p1 = np.log((l0 + 1.0) / l1)
-    e = np.exp(p0 + (p1 - p0) * t_hat)
+    e = np.exp(p0 + (p1 - p0) * t_hat[:, None])
     s = ((l1 + 1.0) * e - l0) / (1.0 + e)
-    w = w_hat * (p1 - p0) * (l0 + s) * (l1 + 1.0 - s) / (1.0 + l0 + l1)
+    w = w_hat[:, None] * ((p1 - p0) / (1.0 + l0 + l1)) * (l0 + s) * (l1 + 1.0 - s)
     return s, w
+
+
+CHUNK_ROWS = 256
+"""Batch rows per pass of the quadrature kernel: (256, 16) float64 temporaries stay in cache."""
 
 
 def first_order_quadrature(
@@ -150,44 +154,74 @@ def first_order_quadrature(
     min_delta0 : array (n,)
         Smallest open-loop density over the nodes (domain check: must be > 0).
     """
+    n = np.shape(u)[0] if np.ndim(u) else 1
+    if n > CHUNK_ROWS:
+        outs = []
+        for i in range(0, n, CHUNK_ROWS):
+            sl = slice(i, i + CHUNK_ROWS)
+            sub = [np.asarray(x)[sl] for x in (u, gamma, delta, zf, eta0, lam_u)]
+            tsub = {k: np.asarray(v)[:, sl] for k, v in tangents.items()}
+            outs.append(first_order_quadrature(*sub[:5], eta_f, sub[5], tsub, nd, nodes))
+        return tuple(np.concatenate([o[j] for o in outs], axis=-1) for j in range(3))
     A1, A2 = nd.A1, nd.A2
     c = 2.0 * A1 / A2
-    col = lambda x: np.asarray(x, dtype=float)[..., None]  # noqa: E731
-    u, g, d, z, e0, L = (col(x) for x in (u, gamma, delta, zf, eta0, lam_u))
-    tu, tg, td, tz, te, tL = (
-        col(tangents[k]) for k in ("u", "gamma", "delta", "zf", "eta0", "lam_u")
-    )
+    # Layout (node, state): per-state scalars broadcast along the contiguous last axis.
+    u, g, d, z, e0, L = (np.asarray(x, dtype=float) for x in (u, gamma, delta, zf, eta0, lam_u))
     b = eta_f - e0
-    tb = -te
     s, w = _mapped_nodes(g, d, z, e0, eta_f, A2, nodes)
-    s2 = s * s
-    s3 = s2 * s
-    w1 = e0 * s + b * (0.5 * s2)
-    tw1 = te * (s - 0.5 * s2)
-    g0 = g + A2 * z * w1
-    tg0 = tg + A2 * (tz * w1 + z * tw1)
-    w2 = e0 * (0.5 * s2) + b * (s3 / 6.0)
-    tw2 = te * (0.5 * s2 - s3 / 6.0)
-    d0 = d - g * z * s - A2 * z * z * w2
-    td0 = td - s * (tg * z + g * tz) - A2 * (2.0 * z * tz * w2 + z * z * tw2)
-    w3 = e0 * e0 * s + e0 * b * s2 + b * b * (s3 / 3.0)
-    tw3 = 2.0 * e0 * te * s + (te * b + e0 * tb) * s2 + (2.0 / 3.0) * b * tb * s3
-    u0 = u - A1 * z * (s + w3)
-    tu0 = tu - A1 * (tz * (s + w3) + z * tw3)
-    eta = e0 + b * s
-    teta = te * (1.0 - s)
-    E = np.exp(-2.0 * u0)
-    tE = -2.0 * E * tu0
-    num = -g0 * E + c * eta * (1.0 - E)
-    tnum = -tg0 * E - g0 * tE + c * (teta * (1.0 - E) - eta * tE)
-    min_d0 = d0.min(axis=-1)
-    d0s = np.where(d0 > 0.0, d0, 1.0)
-    r = L * num / d0s
-    tr = (tL * num + L * tnum - r * td0) / d0s
-    I = (r * w).sum(axis=-1)  # noqa: E741
-    P1 = z[..., 0] * I
-    dP1 = tz[..., 0] * I + z[..., 0] * (tr * w).sum(axis=-1)
-    return P1, dP1, min_d0
+    # Horner forms in s (per-state coefficients): fewest array operations.
+    w1 = s * (e0 + (0.5 * b) * s)  # int_0^s eta ds'
+    w2 = (s * s) * (0.5 * e0 + (b / 6.0) * s)  # int_0^s w1 ds'
+    sw3 = s * ((1.0 + e0 * e0) + s * (e0 * b + (b * b / 3.0) * s))  # int_0^s (1 + eta^2) ds'
+    g0 = g + (A2 * z) * w1
+    d0 = d - (g * z) * s - (A2 * z * z) * w2
+    E = np.exp((2.0 * A1 * z) * sw3 - 2.0 * u)  # e^{-2 u0}
+    ceta = c * e0 + (c * b) * s  # c eta
+    G = g0 + ceta
+    num = ceta - E * G  # c eta (1 - E) - g0 E
+    min_d0 = d0.min(axis=0)
+    inv = 1.0 / (d0 if np.all(min_d0 > 0.0) else np.where(d0 > 0.0, d0, 1.0))
+    W = w * inv
+    LW = L * W
+    R = num * LW  # r w
+    I = R.sum(axis=0)  # noqa: E741
+    # Forward mode, reorganized: d r = sum_j t_j B_j with t_j the tangents of the per-state
+    # parameters (u, gamma, delta, z_f, eta0, lambda_0u) and B_j per-node partials, so each
+    # direction costs one weighted sum of each B_j.  With G = g0 + c eta:
+    #   d u0 = t_u - A1 (t_z sw3 + z_f t_e q3),  q3 = d sw3/d eta0
+    #   d g0 = t_g + A2 (t_z w1 + z_f t_e q1),   d d0 = t_d - s (t_g z_f + g t_z) - A2 (...)
+    #   d num = -E d g0 + 2 E G d u0 + c (1 - E)(1 - s) t_e ;  d r = (d num L + num d L - r d d0)/d0
+    ELW = E * LW
+    GE2 = 2.0 * G * ELW
+    Ri = R * inv
+
+    def part(key: str) -> np.ndarray:  # B_key * w
+        if key == "u":
+            return GE2
+        if key == "gamma":
+            return z * (Ri * s) - ELW
+        if key == "delta":
+            return -Ri
+        if key == "zf":
+            return Ri * (g * s + (2.0 * A2 * z) * w2) - A2 * (ELW * w1) - A1 * (GE2 * sw3)
+        if key == "eta0":
+            q1 = s * (1.0 - 0.5 * s)
+            q2 = (s * s) * (0.5 - s / 6.0)
+            q3 = s * (2.0 * e0 + s * ((b - e0) - (2.0 / 3.0) * b * s))
+            return (
+                Ri * ((A2 * z * z) * q2)
+                - (A2 * z) * (ELW * q1)
+                - (A1 * z) * (GE2 * q3)
+                + (c * LW) * ((1.0 - E) * (1.0 - s))
+            )
+        return num * W  # lam_u
+
+    dP1 = np.asarray(tangents["zf"], dtype=float) * I
+    for key in ("u", "gamma", "delta", "zf", "eta0", "lam_u"):
+        t = np.asarray(tangents[key], dtype=float)
+        if np.any(t):
+            dP1 = dP1 + z * t * part(key).sum(axis=0)
+    return z * I, dP1, min_d0
 
 
 def eta1_nonsingular(eta0: Any, lam1_u: Any, lam1_g: Any, lam0_u: Any, nd: NonDimensional) -> Any:
