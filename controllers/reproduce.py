@@ -25,6 +25,7 @@ from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.observation import encode_observation
 from aeroassist_env.params import ExponentialAtmosphere, Model
 from aeroassist_env.tasks import cruise_altitude_m
+from controllers.zero_order import SWITCH_K
 from eval.runner import run_episode
 
 __all__ = [
@@ -283,6 +284,87 @@ def format_sensitivity(
     return "\n".join(lines)
 
 
+def quadrature_convergence(
+    node_counts: tuple[int, ...] = (6, 8, 10, 12, 16, 20, 24, 32), reference: int = 96
+) -> dict[str, dict[int, float]]:
+    """Worst relative error of lambda_1 (36) vs a ``reference``-node rule over states met in
+    closed loop on the paper cases (every 5th step of the zero-order runs), per node count."""
+    from controllers import first_order as fo
+    from controllers import zero_order as zo
+
+    model = nominal_model()
+    nd = zo.nondimensional(model)
+    ref = fo.gauss_legendre_unit(reference)
+    out: dict[str, dict[int, float]] = {}
+    for task, cases in (("pullup", TABLE1_CASES), ("cruise", TABLE2_CASES)):
+        states = []
+        for case in cases.values():
+            pol = make_law("zero", task, model)
+            kw = {"cruise_stop": "first-upward"} if task == "cruise" else {}
+            ep = run_episode(pol, task, _options(case), nominal=model, **kw)
+            for j in range(0, len(ep.time_s) - 2, 5):
+                u, g = nd.u(ep.velocity_mps[j]), ep.fpa_rad[j]
+                d, df = nd.delta(ep.altitude_m[j]), nd.delta(case[0])
+                if task == "pullup":
+                    roots = zo.positive_real_roots(
+                        zo.quartic_coefficients(np.array([g]), np.array([df - d]), nd.A2)
+                    )[0]
+                    roots = roots[np.isfinite(roots) & zo.pullup_exit_climbing(g, df - d, roots)]
+                else:
+                    c = zo.cubic_coefficients(np.array([u]), np.array([g]), np.array([d]), nd)
+                    roots = zo.positive_real_roots(c)[0]
+                    roots = roots[np.isfinite(roots)]
+                if roots.size:
+                    states.append((u, g, d, df, float(roots.min())))
+        arr = [np.array(x) for x in zip(*states, strict=True)]
+        u, g, d, df, zf = arr
+
+        def lam(nodes: tuple, u=u, g=g, d=d, df=df, zf=zf, task=task) -> np.ndarray:
+            if task == "pullup":
+                r = fo.pullup_first_order(u, g, df - d, d, zf, nd, nodes)
+            else:
+                r = fo.cruise_first_order(u, g, d, zf, nd, nodes)
+            return np.stack([r["lambda1_u"], r["lambda1_gamma"]])
+
+        exact = lam(ref)
+        scale = np.abs(exact).sum(axis=0)
+        out[task] = {
+            n: float((np.abs(lam(fo.gauss_legendre_unit(n)) - exact).max(axis=0) / scale).max())
+            for n in node_counts
+        }
+    return out
+
+
+def switch_report(h_km: int = 90) -> dict[str, float]:
+    """Where the pull-up law switches from (17b) to (21) and the size of the jump there."""
+    from controllers import zero_order as zo
+
+    model = nominal_model()
+    nd = zo.nondimensional(model)
+    pol = make_law("zero", "pullup", model)
+    ep = run_episode(pol, "pullup", _options(TABLE1_CASES[h_km]), nominal=model)
+    pol.reset()
+    df = nd.delta(TABLE1_CASES[h_km][0])
+    for k in range(len(ep.time_s) - 1):
+        obs = encode_observation(
+            ep.altitude_m[k], ep.velocity_mps[k], ep.fpa_rad[k], TABLE1_CASES[h_km][0], ep.time_s[k]
+        )
+        pol.predict(obs, episode_start=np.array([k == 0]))
+        zf, g = float(pol.tracker.zf[0]), float(ep.fpa_rad[k])
+        dd = df - nd.delta(ep.altitude_m[k])
+        if g > 0 and nd.A2 * zf < zo.SWITCH_K * g:
+            e17 = zo.pullup_eta_17b(g, dd, zf, nd.A2)
+            e21 = zo.pullup_eta_21(g, zf, nd.A2)
+            return {
+                "time_s": float(ep.time_s[k]),
+                "time_to_go_s": float(ep.time_s[-1] - ep.time_s[k]),
+                "eta_17b": e17,
+                "eta_21": e21,
+                "jump": e21 - e17,
+            }
+    return {}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -292,8 +374,24 @@ def main(argv: list[str] | None = None) -> None:
     print(format_table1(run_table1()))
     print()
     print(format_table2(run_table2()))
+    apex = run_table2(cruise_stop="apex")
+    print("Under the env's default cruise_stop='apex': " + ", ".join(
+        f"{h} km {law}: {r['reason']} at {r['time']:.0f} s, loss {r['loss']:.0f} m/s"
+        for h, row in apex.items() for law, r in row.items()))  # fmt: skip
     print()
     print(format_rules())
+    print()
+    sw = switch_report()
+    print(f"(17b) -> (21) switch at A2 z_f / gamma < {SWITCH_K}"
+          f" (90 km pull-up): t = {sw['time_s']:.0f} s ({sw['time_to_go_s']:.0f} s to go),"
+          f" eta {sw['eta_17b']:.4f} -> {sw['eta_21']:.4f} (jump {sw['jump']:+.4f})")  # fmt: skip
+    print()
+    conv = quadrature_convergence()
+    print(
+        "Quadrature convergence: worst relative error of lambda_1 vs 96 nodes, paper trajectories"
+    )
+    for task, row in conv.items():
+        print(f"  {task:6s} " + "  ".join(f"N={n}: {e:.1e}" for n, e in row.items()))
     if not args.no_sensitivity:
         print()
         print(format_sensitivity())
