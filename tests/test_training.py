@@ -209,3 +209,44 @@ def test_native_adapter_autoresets_in_the_same_step() -> None:
         if done_seen:
             break
     assert done_seen
+
+
+def test_loss_table_interpolates_the_exact_optimum() -> None:
+    """Off the grid nodes, the tabulated optimum matches a fresh exact solve (paper 90 km case)."""
+    from controllers.exact import solve_exact
+    from training.reference import LossTable, default_table_path
+
+    table = LossTable.load(default_table_path("pullup"))
+    assert np.all(np.isfinite(table.loss_mps))
+    sol = solve_exact("pullup", 91e3, 8230.0, -0.021)  # between nodes on all three axes
+    assert sol.success
+    assert abs(float(table(91e3, 8230.0, -0.021)) / sol.velocity_loss_mps - 1) < 0.03
+    node = float(table(table.altitude_m[3], table.velocity_mps[1], table.fpa_rad[2]))
+    assert node == pytest.approx(table.loss_mps[3, 1, 2])
+
+
+def test_relative_reward_rescales_each_episode_by_its_entry() -> None:
+    """Weighted rewards = raw rewards x 100 / max(L*(entry), floor), constant over an episode."""
+    from training.reference import LossTable, default_table_path
+    from training.vec import NativeVecEnv, RelativeLossVecEnv
+
+    table = LossTable.load(default_table_path("pullup"))
+    raw = NativeVecEnv(TASK_ENV_ID["pullup"], 2)
+    raw.seed(7)
+    obs0 = raw.reset()
+    wrapped_base = NativeVecEnv(TASK_ENV_ID["pullup"], 2)
+    wrapped = RelativeLossVecEnv(wrapped_base, table, 100.0, 3.0)
+    wrapped.seed(7)
+    obs1 = wrapped.reset()
+    np.testing.assert_array_equal(obs0, obs1)
+    from aeroassist_env import decode_observation
+
+    d = decode_observation(obs0.astype(float))
+    weight = 100.0 / np.maximum(table(d.altitude_m, d.velocity_mps, d.fpa_rad), 3.0)
+    action = np.full((2, 1), 0.3, dtype=np.float32)
+    for _ in range(20):
+        _, r0, done0, _ = raw.step(action)
+        _, r1, _, _ = wrapped.step(action)
+        if done0.any():
+            break
+        np.testing.assert_allclose(r1, r0 * weight, rtol=1e-5)

@@ -6,7 +6,9 @@ A file holds one section per env id (``aeroassist_env:AeroassistPullUp-v0`` or t
 schedule from 3e-4 to 0) and these project keys:
 
 ``env_kwargs``
-    Keyword arguments of the env (EnvConfig fields such as ``failure_penalty_mps``).
+    Keyword arguments of the env (EnvConfig fields such as ``failure_penalty_mps``);
+    ``envelope`` may be a mapping of :class:`aeroassist_env.EntryEnvelope` fields (the training
+    entry distribution, e.g. slightly wider than the evaluation envelope).
 ``vec_env``
     ``native`` (the project's numpy vector env, the default: fastest, see
     ``training/benchmark_vec.py``), ``dummy`` or ``subproc`` (SB3 wrappers of the scalar env).
@@ -14,6 +16,13 @@ schedule from 3e-4 to 0) and these project keys:
     Residual variant only: the largest correction in action units (eta / eta_max).
 ``checkpoint_freq``
     Environment steps between checkpoints (default 100 000).
+``cruise_shaping_mps_per_km``
+    Cruise only, training only: extra terminal penalty per km of |altitude error| applied
+    inside the tolerance too (:class:`training.vec.CruiseShapingVecEnv`; default 0 = none).
+``relative_reward_floor_mps``
+    Training only: weight each episode's rewards by 100 m/s / max(L*(entry), floor), L* the
+    exact optimum from ``training/tables/<task>_exact_loss.npz``
+    (:class:`training.vec.RelativeLossVecEnv`; absent = plain -dV/100 rewards).
 
 Unknown keys raise ValueError before anything is built.
 """
@@ -37,7 +46,14 @@ TASK_ENV_ID = {
 }
 ENV_IDS = tuple(TASK_ENV_ID.values())
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs")
-PROJECT_KEYS = ("env_kwargs", "vec_env", "residual_bound", "checkpoint_freq")
+PROJECT_KEYS = (
+    "env_kwargs",
+    "vec_env",
+    "residual_bound",
+    "checkpoint_freq",
+    "cruise_shaping_mps_per_km",
+    "relative_reward_floor_mps",
+)
 _PPO_RESERVED = {
     "self",
     "policy",
@@ -67,6 +83,8 @@ class TrainConfig:
     vec_env: str
     residual_bound: float
     checkpoint_freq: int
+    cruise_shaping_mps_per_km: float = 0.0
+    relative_reward_floor_mps: float | None = None
 
 
 def linear_schedule(initial: float) -> Any:
@@ -111,6 +129,21 @@ def _eval_dict(name: str, value: Any) -> dict[str, Any]:
         if isinstance(out, dict):
             return out
     raise ValueError(f"{name} must be a mapping (or a 'dict(...)' string), got {value!r}")
+
+
+def _envelope(spec: dict[str, Any]) -> Any:
+    """``env_kwargs.envelope`` written as a mapping of :class:`EntryEnvelope` fields."""
+    from aeroassist_env import EntryEnvelope
+
+    fields = set(EntryEnvelope.__dataclass_fields__)
+    bad = sorted(set(spec) - fields)
+    if bad:
+        raise ValueError(f"env_kwargs.envelope: unknown field(s) {bad}; allowed: {sorted(fields)}")
+    args = {
+        k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else float(v)
+        for k, v in spec.items()
+    }
+    return EntryEnvelope(**args)
 
 
 def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
@@ -176,12 +209,20 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
         if bad:
             raise ValueError(f"normalize: unknown VecNormalize argument(s) {bad}")
     env_kwargs = _eval_dict("env_kwargs", s.pop("env_kwargs", {}))
+    if isinstance(env_kwargs.get("envelope"), dict):
+        env_kwargs["envelope"] = _envelope(env_kwargs["envelope"])
     vec_env = s.pop("vec_env", "native")
     if vec_env not in ("native", "dummy", "subproc"):
         raise ValueError(f"vec_env must be one of native, dummy, subproc, got {vec_env!r}")
     bound = s.pop("residual_bound", 0.5)
     if not isinstance(bound, int | float) or not (0.0 < bound <= 2.0):
         raise ValueError(f"residual_bound must be a number in (0, 2], got {bound!r}")
+    shaping = s.pop("cruise_shaping_mps_per_km", 0.0)
+    if not isinstance(shaping, int | float) or not (0.0 <= shaping <= 1e4):
+        raise ValueError(f"cruise_shaping_mps_per_km must be a number in [0, 1e4], got {shaping!r}")
+    rel = s.pop("relative_reward_floor_mps", None)
+    if rel is not None and (not isinstance(rel, int | float) or not (0.0 < rel <= 1e4)):
+        raise ValueError(f"relative_reward_floor_mps must be a number in (0, 1e4], got {rel!r}")
     ppo_kwargs: dict[str, Any] = {}
     if "policy_kwargs" in s:
         ppo_kwargs["policy_kwargs"] = _eval_dict("policy_kwargs", s.pop("policy_kwargs"))
@@ -201,4 +242,6 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
         vec_env=vec_env,
         residual_bound=float(bound),
         checkpoint_freq=checkpoint_freq,
+        cruise_shaping_mps_per_km=float(shaping),
+        relative_reward_floor_mps=None if rel is None else float(rel),
     )

@@ -69,7 +69,7 @@ def evaluate_policy_on(
 
 
 def exact_losses(task: str, cases: list[dict[str, float]]) -> dict[str, np.ndarray]:
-    """Exact-optimum velocity loss of each case (``controllers.exact.solve_exact``; NaN if it fails)."""
+    """Exact-optimum velocity loss per case (``controllers.exact.solve_exact``; NaN: failed)."""
     from pathlib import Path
 
     from controllers.exact import solve_exact
@@ -78,7 +78,8 @@ def exact_losses(task: str, cases: list[dict[str, float]]) -> dict[str, np.ndarr
     cache = json.loads(cache_file.read_text()) if cache_file.exists() else {}
     out = []
     for c in cases:
-        key = f"{task}:{c['entry_altitude_m']:.1f}:{c['entry_velocity_mps']:.2f}:{c['entry_fpa_rad']:.6f}"
+        h, v, g = c["entry_altitude_m"], c["entry_velocity_mps"], c["entry_fpa_rad"]
+        key = f"{task}:{h:.1f}:{v:.2f}:{g:.6f}"
         if key not in cache:
             sol = solve_exact(
                 task, c["entry_altitude_m"], c["entry_velocity_mps"], c["entry_fpa_rad"]
@@ -179,7 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         if refs is not None:
             gap = np.array(sg["gap_pct"])
-            line += f" gap% mean {np.nanmean(gap):.2f} max {np.nanmax(gap):.2f} min {np.nanmin(gap):.2f}"
+            line += f" gap% mean {np.nanmean(gap):.2f} max {np.nanmax(gap):.2f}"
+            line += f" min {np.nanmin(gap):.2f}"
         if "cruise_altitude_error_m" in sg:
             line += f" |alt_err| max {np.abs(sg['cruise_altitude_error_m']).max():.0f} m"
         print(line, flush=True)

@@ -84,6 +84,16 @@ def validate_args(args: argparse.Namespace) -> TrainConfig:
     gym.make(cfg.env_id, **cfg.env_kwargs).close()
     if args.variant == "residual":
         _base_policy(args.task, cfg)
+    if cfg.relative_reward_floor_mps is not None:
+        from training.reference import default_table_path
+
+        if not default_table_path(args.task).is_file():
+            raise FileNotFoundError(
+                f"relative_reward_floor_mps needs {default_table_path(args.task)} "
+                f"(python -m training.reference --task {args.task})"
+            )
+    if cfg.cruise_shaping_mps_per_km > 0 and args.task != "cruise":
+        raise ValueError("cruise_shaping_mps_per_km applies to the cruise task only")
     return cfg
 
 
@@ -106,10 +116,25 @@ def build_vec_env(task: str, cfg: TrainConfig, variant: str, n_envs: int | None 
     """The (unnormalized) SB3 vec env of the task and variant, with episode statistics."""
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from training.vec import ResidualVecEnv, make_sb3_vec_env
+    from training.reference import LossTable, default_table_path
+    from training.vec import (
+        CruiseShapingVecEnv,
+        RelativeLossVecEnv,
+        ResidualVecEnv,
+        make_sb3_vec_env,
+    )
 
     venv = make_sb3_vec_env(cfg.vec_env, cfg.env_id, n_envs or cfg.n_envs, cfg.env_kwargs)
     venv = VecMonitor(venv, info_keywords=("velocity_loss_mps", "success"))
+    if cfg.cruise_shaping_mps_per_km > 0:
+        if task != "cruise":
+            raise ValueError("cruise_shaping_mps_per_km applies to the cruise task only")
+        scale = venv.get_attr("config")[0].reward_scale_mps
+        venv = CruiseShapingVecEnv(venv, cfg.cruise_shaping_mps_per_km, scale)
+    if cfg.relative_reward_floor_mps is not None:
+        table = LossTable.load(default_table_path(task))
+        scale = venv.get_attr("config")[0].reward_scale_mps
+        venv = RelativeLossVecEnv(venv, table, scale, cfg.relative_reward_floor_mps)
     if variant == "residual":
         venv = ResidualVecEnv(venv, _base_policy(task, cfg), cfg.residual_bound)
     return venv

@@ -92,6 +92,9 @@ class NativeVecEnv(VecEnv):
                 for key in _FINAL_KEYS:
                     if key in info:
                         d[key] = info[key][i]
+                d["residuals"] = {
+                    k: v[i] for k, v in info.get("residuals", {}).items() if not k.startswith("_")
+                }
             # Same-step autoreset (SB3 convention) instead of Gymnasium's next-step one.
             self.base._reset_envs(done, None)
             self.base._autoreset[done] = False
@@ -192,3 +195,69 @@ class ResidualVecEnv(VecEnvWrapper):
             if term is not None:
                 infos[i]["terminal_observation"] = augment_observation(term[None], previous[i])[0]
         return augment_observation(obs, self._base(obs, done)), reward, done, infos
+
+
+class CruiseShapingVecEnv(VecEnvWrapper):
+    """Training-only shaping for the cruise task: at the end of every episode that reached a
+    cruise crossing (success or not), add ``-penalty_mps_per_km * |altitude error| / scale``.
+
+    The env penalizes the altitude error only outside the 1 km tolerance, so inside it the return
+    is flat in the error and a loss-minimizing policy drifts to the edge of the tolerance, where
+    a small change in the entry flips it to failure.  A gentle slope inside the tolerance keeps
+    the policy near the centre (the reported losses are the env's, without this term).
+    """
+
+    def __init__(self, venv: VecEnv, penalty_mps_per_km: float, reward_scale_mps: float) -> None:
+        super().__init__(venv)
+        self.coef = float(penalty_mps_per_km) / (1000.0 * float(reward_scale_mps))
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        obs, reward, done, infos = self.venv.step_wait()
+        reward = reward.copy()
+        for i in np.flatnonzero(done):
+            err = infos[i].get("residuals", {}).get("cruise_altitude_error_m")
+            if infos[i].get("reason") == "cruise" and err is not None and np.isfinite(err):
+                reward[i] -= self.coef * abs(float(err))
+        return obs, reward, done, infos
+
+
+class RelativeLossVecEnv(VecEnvWrapper):
+    """Training-only reward weighting: each episode's rewards are multiplied by
+    ``reward_scale_mps / max(L*(entry), floor_mps)``, with L* the exact optimum's loss from the
+    entry (a :class:`training.reference.LossTable`), so the return is about -(loss / L*).
+
+    A positive per-episode constant fixed by the entry state does not change the optimal policy
+    from that entry; it only stops low-loss entries (100 km pull-ups) from being drowned out by
+    high-loss ones in PPO's batches (see :mod:`training.reference`).  The entry is read from the
+    first observation of each episode (elapsed time 0).
+    """
+
+    def __init__(self, venv: VecEnv, table: Any, reward_scale_mps: float, floor_mps: float) -> None:
+        super().__init__(venv)
+        if not (floor_mps > 0):
+            raise ValueError(f"relative_reward_floor_mps must be > 0, got {floor_mps!r}")
+        self.table, self.scale, self.floor = table, float(reward_scale_mps), float(floor_mps)
+        self.weight = np.ones(venv.num_envs)
+
+    def _update(self, obs: np.ndarray, mask: np.ndarray) -> None:
+        from aeroassist_env.observation import decode_observation
+
+        if not mask.any():
+            return
+        d = decode_observation(np.asarray(obs[mask, :5], dtype=float))
+        ref = self.table(d.altitude_m, d.velocity_mps, d.fpa_rad)
+        self.weight[mask] = self.scale / np.maximum(ref, self.floor)
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self._update(obs, np.ones(self.num_envs, dtype=bool))
+        return obs
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        obs, reward, done, infos = self.venv.step_wait()
+        reward = (reward * self.weight).astype(np.float32)
+        self._update(obs, np.asarray(done, dtype=bool))
+        return obs, reward, done, infos
