@@ -481,3 +481,24 @@ def test_batch_equals_single_and_slots_reset_independently(task):
     obs2[:, 4] = 0.01
     pol.predict(obs2, episode_start=np.array([False, True]))
     assert pol.tracker.n_solves == n0 + 1
+
+
+def test_three_positive_roots_picks_smallest_exit_climbing_root():
+    """NOTES.md item 5: climbing below the target, (18) can have three positive roots; the one
+    continuous with the past (and the only exit-climbing one) is the smallest."""
+    gamma, z_true = 0.01, 2e-4
+    dd = float(_branch_ddelta(gamma, z_true))
+    roots = zo.positive_real_roots(
+        zo.quartic_coefficients(np.array([gamma]), np.array([dd]), ND.A2)
+    )[0]
+    roots = roots[np.isfinite(roots)]
+    assert roots.size == 3
+    ok = zo.pullup_exit_climbing(gamma, dd, roots)
+    assert ok.tolist() == [True, False, False]
+    assert roots[0] == pytest.approx(z_true, rel=1e-9)
+    pol = zo.ZeroOrderPullUp("pullup", Model())
+    zf = pol.tracker.step(
+        {"gamma": np.array([gamma]), "delta": np.array([1e-5]), "ddelta": np.array([dd])},
+        np.array([True]),
+    )
+    assert zf[0] == pytest.approx(z_true, rel=1e-9)
