@@ -14,8 +14,11 @@ this is (36) (the boundary term r1(z_f) dz_f/dx is the derivative of the upper l
 
 Implementation notes and deviations (each tested):
 
-* Quadrature: Gauss-Legendre in s = z / z_f on [0, 1] with :data:`N_NODES` nodes, chosen by the
-  convergence study of ``tests/test_first_order.py`` / ``controllers/reproduce.py``.
+* Quadrature: Gauss-Legendre with :data:`N_NODES` = 16 nodes in a variable graded into the end
+  layers of 1/delta0 (:func:`_mapped_nodes`).  Convergence study (``controllers/reproduce.py``,
+  worst relative error of lambda_1 vs 96 nodes over the states of the paper trajectories):
+  pull-up 6.0e-4 / 2.4e-5 / 8.9e-7 / 5.4e-9 and cruise 3.8e-2 / 1.2e-2 / 1.0e-3 / 2.5e-5 at
+  6 / 8 / 12 / 16 nodes.  (A plain Gauss-Legendre rule in s needed 32-64 nodes for 1e-3.)
 * The open-loop trajectory is written with eta linear in z, eta(s) = eta0 + (eta_f - eta0) s,
   eta_f = 0 (pull-up, lambda_gamma(z_f) = 0) or -1 (cruise).  This is algebraically (14) with
   (16)/(17a) and (26) with (27)/(28); the tests compare it with the printed forms.  For the
@@ -28,7 +31,10 @@ Implementation notes and deviations (each tested):
 * Fallback: where the zero-order law is on its fallback (no z_f) or the open-loop density
   delta0(z) is not positive at every node (outside the laws' domain) eta1 = 0, i.e. the
   zero-order command.  No limiter is applied to eps eta1 (the paper has none); the
-  GuidancePolicy clips eta to eta_max.
+  GuidancePolicy clips eta to eta_max.  At 100 km eps is not small (the eps-term of (2c) is
+  ~26x the lift term A2 eta at eta = 1, vs 0.36x at 70 km): the correction is far too large
+  there (Table 1, 100 km: 73 m/s vs the paper's 19; ``NOTES.md`` item 6).  We report it, we do
+  not tune it.
 """
 
 from __future__ import annotations

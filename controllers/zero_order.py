@@ -19,7 +19,8 @@ Deviations from the printed equations (each covered by ``tests/test_zero_order.p
   eta = A2 z_f / (2 gamma), is singular at gamma = 0.  We use (21) only where
   ``gamma > 0`` and ``k = A2 z_f / gamma < SWITCH_K`` (= 0.25).  On the root of (18) the exact
   law is eta = (sqrt(1 + k^2) - 1) / k = k/2 - k^3/8 + ..., so the jump at the switch is
-  relative ~ k^2/4 = 1.6 % of an eta of ~0.12 (~0.002 absolute); below the threshold (17b)'s
+  relative ~ k^2/4 = 1.6 % of an eta of ~0.12 (measured on the 90 km pull-up: 0.1238 -> 0.1217
+  at t = 200 s, 69 s before the exit; ``controllers/reproduce.py``); below the threshold (17b)'s
   numerator is a cancellation of order k^2/6 < 1 %, which amplifies the Newton-tracking error of
   z_f by > 100.  (21) is never evaluated near its own singularity: gamma > A2 z_f / 0.25 > 0.
 * Pull-up root admissibility: (18) factors as phi(z) psi(z) with
@@ -41,7 +42,10 @@ Deviations from the printed equations (each covered by ``tests/test_zero_order.p
   root of (29) -> eta = -1 (the cruise command, eta_f = -1 of section "Guidance to an optimal
   cruise altitude").
 * The cruise cubic uses the approximate terminal constraint (23) as the paper does; the env
-  scores the exact (22b).
+  scores the exact (22b).  Under this law the vehicle crosses gamma = 0 upward 2.6-4.9 km below
+  the cruise altitude with eta ~ +1, then gamma settles near the asymptote 4 A1 eps / A2 > 0 with
+  eta -> -1 (``NOTES.md`` item 7): gamma never returns to 0, so the env's ``cruise_stop="apex"``
+  rule times out; ``"first-upward"`` ends at the crossing.
 """
 
 from __future__ import annotations
