@@ -18,7 +18,8 @@ Implementation notes and deviations (each tested):
   layers of 1/delta0 (:func:`_mapped_nodes`).  Convergence study (``controllers/reproduce.py``,
   worst relative error of lambda_1 vs 96 nodes over the states of the paper trajectories):
   pull-up 6.0e-4 / 2.4e-5 / 8.9e-7 / 5.4e-9 and cruise 3.8e-2 / 1.2e-2 / 1.0e-3 / 2.5e-5 at
-  6 / 8 / 12 / 16 nodes.  (A plain Gauss-Legendre rule in s needed 32-64 nodes for 1e-3.)
+  6 / 8 / 12 / 16 nodes.  (A plain rule in s needed ~24 nodes for 1e-3 on the pull-up and
+  more than 64 on the cruise entries.)
 * The open-loop trajectory is written with eta linear in z, eta(s) = eta0 + (eta_f - eta0) s,
   eta_f = 0 (pull-up, lambda_gamma(z_f) = 0) or -1 (cruise).  This is algebraically (14) with
   (16)/(17a) and (26) with (27)/(28); the tests compare it with the printed forms.  For the
