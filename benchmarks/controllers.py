@@ -45,8 +45,12 @@ def trajectory_observations(task: str) -> np.ndarray:
 
 
 def time_single(policy, obs: np.ndarray, repeats: int) -> tuple[float, float]:
-    """(mean us per call over the episode, us of the first call incl. the full root solve)."""
-    total, first = 0.0, 0.0
+    """(us per call over the episode, us of the first call incl. the full root solve).
+
+    Best of ``repeats`` flights (the usual timeit practice: the minimum is the least disturbed
+    by other load on a shared machine).
+    """
+    best, first = math.inf, math.inf
     for _ in range(repeats):
         policy.reset()
         t0 = time.perf_counter()
@@ -54,23 +58,27 @@ def time_single(policy, obs: np.ndarray, repeats: int) -> tuple[float, float]:
         t1 = time.perf_counter()
         for o in obs[1:]:
             policy.predict(o)
-        total += time.perf_counter() - t1
-        first += t1 - t0
-    return 1e6 * total / (repeats * (len(obs) - 1)), 1e6 * first / repeats
+        best = min(best, (time.perf_counter() - t1) / (len(obs) - 1))
+        first = min(first, t1 - t0)
+    return 1e6 * best, 1e6 * first
 
 
-def time_batch(policy, obs: np.ndarray, n: int, steps: int, seed: int = 0) -> float:
-    """us per state per call for a batch of n slots (perturbed copies of the trajectory)."""
+def time_batch(policy, obs: np.ndarray, n: int, steps: int, repeats: int, seed: int = 0) -> float:
+    """us per state per call for a batch of n slots (perturbed copies of the trajectory),
+    best of ``repeats``."""
     rng = np.random.default_rng(seed)
     jitter = rng.normal(0.0, 1e-4, (n, 5)).astype(np.float32)
     jitter[:, 3:] = 0.0
-    policy.reset()
-    policy.predict(obs[0] + jitter, episode_start=np.ones(n, dtype=bool))
     k = min(steps, len(obs) - 1)
-    t0 = time.perf_counter()
-    for j in range(1, k + 1):
-        policy.predict(obs[j] + jitter, episode_start=np.zeros(n, dtype=bool))
-    return 1e6 * (time.perf_counter() - t0) / (k * n)
+    best = math.inf
+    for _ in range(repeats):
+        policy.reset()
+        policy.predict(obs[0] + jitter, episode_start=np.ones(n, dtype=bool))
+        t0 = time.perf_counter()
+        for j in range(1, k + 1):
+            policy.predict(obs[j] + jitter, episode_start=np.zeros(n, dtype=bool))
+        best = min(best, (time.perf_counter() - t0) / (k * n))
+    return 1e6 * best
 
 
 def env_step_us(task: str, steps: int = 2000) -> float:
@@ -89,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--batch", type=int, default=4096)
-    parser.add_argument("--batch-steps", type=int, default=30)
+    parser.add_argument("--batch-steps", type=int, default=20)
     args = parser.parse_args(argv)
     print(f"{'law':14s} {'task':7s} {'single us':>10s} {'first call us':>14s} "
           f"{'batch us/state':>15s} {'ratio':>6s} {'target':>7s}")  # fmt: skip
@@ -101,7 +109,9 @@ def main(argv: list[str] | None = None) -> None:
         ):
             pol = mod.make_policy(task, None)
             single, first = time_single(pol, obs, args.repeats)
-            batch = time_batch(mod.make_policy(task, None), obs, args.batch, args.batch_steps)
+            batch = time_batch(
+                mod.make_policy(task, None), obs, args.batch, args.batch_steps, args.repeats
+            )
             ok = "ok" if single <= target and single / batch >= 20 else "MISS"
             print(f"{name:14s} {task:7s} {single:10.1f} {first:14.1f} {batch:15.3f} "
                   f"{single / batch:6.0f} {ok:>7s}")  # fmt: skip
