@@ -227,14 +227,14 @@ class AeroassistEnv(gym.Env):
         self._max_abs_eta = max(self._max_abs_eta, abs(eta))
         v_before = self._state[1]
         state = self._state
-        ev_prev = event_values(state, cfg, self._exit_altitude)
+        ev_prev = event_values(state, cfg, self._exit_altitude, model)
         reason = ""
         for _ in range(cfg.rk4_substeps):
             new = rk4_step(state, eta, self._dt, model, math)
             if not all(math.isfinite(x) for x in new):
                 reason = "crash"  # integration broke down (e.g. V -> 0): not a flyable state
                 break
-            ev_new = event_values(new, cfg, self._exit_altitude)
+            ev_new = event_values(new, cfg, self._exit_altitude, model)
             fired = [i for i in range(self._n_events) if ev_prev[i] < 0.0 <= ev_new[i]]
             if fired:
                 reason, tau, located = self._locate(state, eta, fired)
@@ -267,7 +267,7 @@ class AeroassistEnv(gym.Env):
         for i in fired:
 
             def event(s: tuple, i: int = i) -> np.ndarray:
-                return event_values(s, self.config, self._exit_altitude)[i]
+                return event_values(s, self.config, self._exit_altitude, self.truth_model)[i]
 
             tau, located = locate_crossing(
                 arrays, np.array([eta]), self._dt, event, self.truth_model
@@ -428,7 +428,8 @@ class AeroassistCruiseEnv(AeroassistEnv):
     Reason "cruise" (``cruise_stop="apex"``, the default): at the first crossing of gamma = 0,
     in either direction, within ``cruise_altitude_tol_m`` (default 1 km) of the cruise
     altitude implied by the speed (success), or else at the first downward crossing of
-    gamma = 0, the top of the climb (failure, scored).  The bottom of a dive below the cruise
+    gamma = 0, the top of a climb, or on climbing out through the top of the tolerance band
+    (failures, scored).  The bottom of a dive below the cruise
     altitude does not end the episode: from the paper's entries it lies 1.3-4.1 km low even
     at eta = eta_max, so no policy could succeed there.  ``cruise_stop="first-upward"`` ends
     at the first upward crossing instead.  Also terminated on crash or skip-out; truncated at
@@ -569,7 +570,7 @@ class AeroassistVectorEnv(VectorEnv):
         running = ~resetting
         reason = np.zeros(n, dtype=int)
         state = self._state
-        ev_prev = event_values(state, cfg, self._exit_altitude)
+        ev_prev = event_values(state, cfg, self._exit_altitude, model)
         for _ in range(cfg.rk4_substeps):
             active = running & (reason == 0)
             if not active.any():
@@ -578,7 +579,7 @@ class AeroassistVectorEnv(VectorEnv):
             finite = np.isfinite(new[1] + new[2] + new[3])  # one check: NaN/inf propagate
             broke = active & ~finite
             reason[broke] = REASON_CODE["crash"]
-            ev_new = event_values(new, cfg, self._exit_altitude)
+            ev_new = event_values(new, cfg, self._exit_altitude, model)
             fired_any = np.zeros(n, dtype=bool)
             for i in range(len(self._reason_codes)):
                 fired_any |= (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
@@ -594,11 +595,12 @@ class AeroassistVectorEnv(VectorEnv):
                     continue
                 idx = np.flatnonzero(fired)
 
-                def event(s: tuple, i: int = i, idx: np.ndarray = idx) -> np.ndarray:
-                    return event_values(s, cfg, self._exit_altitude[idx])[i]
+                sub_model = model.take(idx)
+
+                def event(s: tuple, i: int = i, idx: np.ndarray = idx, m=sub_model) -> np.ndarray:
+                    return event_values(s, cfg, self._exit_altitude[idx], m)[i]
 
                 sub = tuple(x[idx] for x in state)
-                sub_model = model.take(idx)
                 tau, located = locate_crossing(sub, eta[idx], self._dt, event, sub_model)
                 better = (tau < best_tau[idx]) & event_accepted(i, located, cfg, sub_model)
                 sel = idx[better]

@@ -16,9 +16,11 @@ Two maneuvers from the paper:
   (:func:`cruise_altitude_m`, truth model).  Stopping rule (``EnvConfig.cruise_stop``):
 
   - ``"apex"`` (default): the episode ends at the first crossing of gamma = 0 (22a), in either
-    direction, where ``|altitude error| <= cruise_altitude_tol_m`` (success), or otherwise at
-    the first *downward* crossing, the top of the climb (failure, scored).  An upward crossing
-    outside the tolerance (the bottom of a dive below the cruise altitude) does not end it.
+    direction, where ``|altitude error| <= cruise_altitude_tol_m`` (success); otherwise at the
+    first *downward* crossing, the top of a climb (failure, scored), or when the vehicle
+    climbs out through the top of the tolerance band (altitude error > +tolerance with
+    gamma > 0: it overshot without levelling off; failure, scored).  An upward crossing
+    outside the band (the bottom of a dive below the cruise altitude) does not end it.
   - ``"first-upward"``: the episode ends at the first upward crossing of gamma = 0 and is
     scored there (success if within tolerance).
 
@@ -315,36 +317,48 @@ def event_reasons(cfg: EnvConfig) -> tuple[str, ...]:
     if cfg.task == "pullup":
         return ("exit", "crash", "skip-out")
     if cfg.cruise_stop == "apex":
-        return ("cruise", "cruise", "crash", "skip-out")
+        return ("cruise", "cruise", "cruise", "crash", "skip-out")
     return ("cruise", "crash", "skip-out")
 
 
-def event_values(state: State, cfg: EnvConfig, exit_altitude_m: Any) -> tuple[Any, ...]:
+def event_values(
+    state: State, cfg: EnvConfig, exit_altitude_m: Any, truth: Model | None = None
+) -> tuple[Any, ...]:
     """Event functions: an event occurs when one crosses 0 upward (see :func:`event_reasons`).
 
-    Pull-up: ``h - h_f`` (climbing through the exit altitude).  Cruise: ``gamma`` (upward
-    crossing of gamma = 0, constraint 22a) and, for the ``"apex"`` rule, ``-gamma`` (downward
-    crossing).  Then crash ``floor - h`` and skip-out ``h - h_skip``.  Floats or numpy arrays.
+    Pull-up: ``h - h_f`` (climbing through the exit altitude).  Cruise, ``"first-upward"``:
+    ``gamma`` (upward crossing of gamma = 0, constraint 22a).  Cruise, ``"apex"``: ``gamma``
+    (kept only within the tolerance, :func:`event_accepted`), ``-gamma`` (the top of a climb)
+    and ``err - tol`` with ``err = h - h_cruise(V)`` (climbing out through the top of the
+    tolerance band: the vehicle overshot the cruise altitude without levelling off).  Then
+    crash ``floor - h`` and skip-out ``h - h_skip``.  Floats or numpy arrays.
     """
-    _, _, gamma, h = state
+    _, v, gamma, h = state
     crash, skip = cfg.floor_altitude_m - h, h - cfg.skip_altitude_m
     if cfg.task == "pullup":
         return h - exit_altitude_m, crash, skip
     if cfg.cruise_stop == "apex":
-        return gamma, -gamma, crash, skip
+        truth = cfg.truth_model if truth is None else truth
+        xp = math if isinstance(v, float) else np
+        over = h - cruise_altitude_m(v, truth, xp, guess_m=h, iterations=3)
+        return gamma, -gamma, over - cfg.cruise_altitude_tol_m, crash, skip
     return gamma, crash, skip
 
 
 def event_accepted(index: int, state: State, cfg: EnvConfig, truth: Model) -> np.ndarray:
     """Whether located event ``index`` ends the episode (numpy arrays of located states).
 
-    Only the ``"apex"`` rule's upward gamma = 0 crossing is conditional: it ends the episode
-    only within ``cruise_altitude_tol_m`` of the cruise altitude.
+    ``"apex"`` rule: an upward gamma = 0 crossing (the bottom of a dive) ends the episode only
+    within ``cruise_altitude_tol_m`` of the cruise altitude; leaving the band through its top
+    ends it only while climbing (gamma > 0).
     """
-    _, v, _, h = state
-    if cfg.task == "cruise" and cfg.cruise_stop == "apex" and index == 0:
-        err = h - cruise_altitude_m(v, truth, np, guess_m=h)
-        return np.isfinite(err) & (np.abs(err) <= cfg.cruise_altitude_tol_m)
+    _, v, gamma, h = state
+    if cfg.task == "cruise" and cfg.cruise_stop == "apex":
+        if index == 0:
+            err = h - cruise_altitude_m(v, truth, np, guess_m=h)
+            return np.isfinite(err) & (np.abs(err) <= cfg.cruise_altitude_tol_m)
+        if index == 2:
+            return np.asarray(gamma) > 0.0
     return np.ones(np.shape(h), dtype=bool)
 
 
@@ -400,7 +414,10 @@ def score_terminal(
         out["cruise_altitude_error_m"] = err
         out["final_eta"] = np.asarray(eta, dtype=float)
         reached = reason == REASON_CODE["cruise"]
-        success = reached & (np.abs(err) <= cfg.cruise_altitude_tol_m)
+        # Both cruise conditions: gamma = 0 (22a; the located crossing) and (22b) within the
+        # tolerance.  Climbing out of the band (gamma > 0) is a miss even at |err| = tol.
+        level = np.abs(gamma) <= 1e-6
+        success = reached & level & (np.abs(err) <= cfg.cruise_altitude_tol_m)
         err_km = np.where(np.isfinite(err), np.abs(err) / 1000.0, 10.0)
         penalty = penalty + np.where(reached, cfg.cruise_penalty_mps_per_km * err_km, 0.0)
     out["success"] = success

@@ -254,6 +254,21 @@ def test_cruise_apex_rule() -> None:
             break
     assert info["reason"] == "cruise" and info["success"]
     assert abs(info["residuals"]["cruise_altitude_error_m"]) <= 1000.0
+    assert info["fpa_rad"] == pytest.approx(0.0, abs=1e-9)
+
+    # Creeping up through the band at a small positive gamma never levels off: the episode
+    # ends, as a miss, where the vehicle leaves the band through its top.
+    env = gym.make(IDS[1]).unwrapped
+    env.reset(
+        options={"entry_altitude_m": h_c - 500.0, "entry_velocity_mps": v, "entry_fpa_rad": 0.0015}
+    )
+    while True:
+        _, _, term, trunc, info = env.step(np.array([-0.5 / 3.0], dtype=np.float32))
+        if term or trunc:
+            break
+    assert info["reason"] == "cruise" and not info["success"]
+    assert info["fpa_rad"] > 0
+    assert info["residuals"]["cruise_altitude_error_m"] == pytest.approx(1000.0, abs=1e-3)
 
 
 @pytest.mark.parametrize("atmosphere", ["exponential", "us76"])
