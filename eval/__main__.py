@@ -7,7 +7,7 @@
                         --entry-fpa-rad G [--exit-altitude-km HF] [--policies ...]
                         [--atmosphere exponential|us76] [--json FILE] [--out DIR]
     python -m eval dispersion --task pullup|cruise --n N --seed S [--json FILE] [--out DIR]
-                        [--policies ...] [--atmosphere ...] [--sigma-... X] [--grid-sigma X]
+                        [--policies ...] [--atmosphere ...] [--sigma-... X]
 
 Without a sub-command: the default suite (all eight paper cases, every registered policy;
 unavailable ones are reported as missing), written to ``results/`` (or ``--out``).  Invalid
@@ -216,12 +216,6 @@ def build_parser() -> argparse.ArgumentParser:
             default=getattr(Sigmas(), field),
             help=f"1-sigma {helps[field]} (default: %(default)s)",
         )
-    disp.add_argument(
-        "--grid-sigma",
-        type=_number("grid-sigma", 0.0, 2.0, "", False, False),
-        default=0.5,
-        help="truth parameters rounded to this many sigma (0: exact, one env per sample)",
-    )
     return parser
 
 
@@ -347,7 +341,6 @@ def _run_dispersion(args: argparse.Namespace) -> int:
         case,
         sigmas,
         args.atmosphere,
-        args.grid_sigma,
         progress=not args.quiet,
     )
     summary["wall_s"] = time.perf_counter() - t0

@@ -18,14 +18,10 @@ observation.  The exact solution enters as open-loop replay of the eta(t) of the
 optimum (:class:`eval.runner.OpenLoopPolicy`), held at its last value if the dispersed
 vehicle has not finished when the schedule ends: what its lack of feedback costs.
 
-Batching.  The native vector env has one truth model per instance, so per-sample truth is
-obtained by grouping: the truth equations (1) depend on density and m/S only through
-rho / (m/S) (and so do the terminal residuals), so the density and ballistic factors combine
-exactly into one effective density factor; that factor and the L/D factor are each rounded
-to a grid of ``grid_sigma`` standard deviations (default 0.5, rounding error <= 0.25 sigma)
-and every occupied grid cell runs in one vector env (:func:`eval.runner.run_batch`, all
-cells in lockstep, one batched policy call per control step).  The entry errors are exact per
-sample.  The rounded values are the ones flown and reported.
+Batching.  All ``n`` samples fly in one native vector env whose truth model carries one
+parameter value per sub-env (arrays of length ``n`` in ``EnvConfig.truth``: density scale,
+m/S, (L/D)max), served by a single batched ``predict`` call per control step
+(:func:`eval.runner.run_batch`).  Every sample flies exactly its drawn values.
 """
 
 from __future__ import annotations
@@ -50,7 +46,7 @@ __all__ = [
     "Sigmas",
     "DispersionSamples",
     "draw_samples",
-    "truth_groups",
+    "dispersed_config",
     "run_dispersion",
     "loss_stats",
     "default_case",
@@ -98,16 +94,13 @@ class Sigmas:
 
 @dataclass(frozen=True)
 class DispersionSamples:
-    """Per-sample truth values actually flown (arrays of shape (n,))."""
+    """Per-sample truth values (arrays of shape (n,)); factors multiply the nominal value."""
 
     entry_fpa_rad: np.ndarray
     entry_velocity_mps: np.ndarray
     density_factor: np.ndarray
     ballistic_factor: np.ndarray
     ld_factor: np.ndarray
-    effective_density_factor: np.ndarray  # density / ballistic, rounded to the grid
-    ld_factor_flown: np.ndarray  # rounded to the grid
-    group: np.ndarray
 
 
 def default_case(task: str) -> Case:
@@ -115,54 +108,36 @@ def default_case(task: str) -> Case:
     return next(c for c in PAPER_CASES if c.task == task and c.figure == task)
 
 
-def _rounded_lognormal(z: np.ndarray, sigma: float, grid_sigma: float) -> np.ndarray:
-    """exp(sigma * z) with z rounded to multiples of ``grid_sigma`` (0 = no rounding)."""
-    if grid_sigma > 0:
-        z = np.round(z / grid_sigma) * grid_sigma
-    return np.exp(sigma * z)
-
-
-def draw_samples(
-    case: Case, n: int, seed: int, sigmas: Sigmas = Sigmas(), grid_sigma: float = 0.5
-) -> DispersionSamples:
+def draw_samples(case: Case, n: int, seed: int, sigmas: Sigmas = Sigmas()) -> DispersionSamples:
     """Draw ``n`` dispersed truths around ``case`` (reproducible for a given ``seed``)."""
     if not (isinstance(n, int) and n >= 1):
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
-    if not (math.isfinite(grid_sigma) and 0 <= grid_sigma <= 2):
-        raise ValueError(f"grid_sigma must be in [0, 2], got {grid_sigma!r}")
     rng = np.random.default_rng(seed)
     z = rng.standard_normal((5, n))
-    fpa = case.entry_fpa_rad + sigmas.fpa_rad * z[0]
-    vel = case.entry_velocity_mps + sigmas.velocity_mps * z[1]
-    dens = np.exp(sigmas.density * z[2])
-    ball = np.exp(sigmas.ballistic * z[3])
-    ld = np.exp(sigmas.ld * z[4])
-    # log(effective factor) = sigma_d z2 - sigma_b z3 ~ N(0, sigma_c^2): round on its own sigma.
-    sigma_c = math.hypot(sigmas.density, sigmas.ballistic)
-    z_c = (sigmas.density * z[2] - sigmas.ballistic * z[3]) / sigma_c if sigma_c > 0 else 0 * z[2]
-    eff = _rounded_lognormal(z_c, sigma_c, grid_sigma)
-    ld_flown = _rounded_lognormal(z[4], sigmas.ld, grid_sigma)
-    keys = np.stack([np.round(np.log(eff), 12), np.round(np.log(ld_flown), 12)], axis=1)
-    _, group = np.unique(keys, axis=0, return_inverse=True)
-    return DispersionSamples(fpa, vel, dens, ball, ld, eff, ld_flown, group.reshape(-1))
+    return DispersionSamples(
+        entry_fpa_rad=case.entry_fpa_rad + sigmas.fpa_rad * z[0],
+        entry_velocity_mps=case.entry_velocity_mps + sigmas.velocity_mps * z[1],
+        density_factor=np.exp(sigmas.density * z[2]),
+        ballistic_factor=np.exp(sigmas.ballistic * z[3]),
+        ld_factor=np.exp(sigmas.ld * z[4]),
+    )
 
 
-def truth_groups(
+def dispersed_config(
     task: str, samples: DispersionSamples, atmosphere: str = "exponential"
-) -> list[EnvConfig]:
-    """One :class:`EnvConfig` per group: nominal guidance model, dispersed truth."""
-    base = EnvConfig(task=task)
-    nominal = base.nominal
-    configs: list[EnvConfig] = []
-    for g in range(int(samples.group.max()) + 1):
-        k = int(np.flatnonzero(samples.group == g)[0])
-        atm = make_atmosphere(atmosphere, float(samples.effective_density_factor[k]))
-        veh = nominal.vehicle
-        # The ballistic-coefficient factor is carried by the effective density factor (exact:
-        # eqs. (1) and the residuals depend on rho and m/S only through rho/(m/S)).
-        veh = replace(veh, ld_max=veh.ld_max * float(samples.ld_factor_flown[k]))
-        configs.append(EnvConfig(task=task, truth=nominal.with_(atmosphere=atm, vehicle=veh)))
-    return configs
+) -> EnvConfig:
+    """Nominal guidance model, truth with one parameter value per sample (vector sub-env)."""
+    nominal = EnvConfig(task=task).nominal
+    veh = nominal.vehicle
+    truth = nominal.with_(
+        atmosphere=make_atmosphere(atmosphere, np.asarray(samples.density_factor, dtype=float)),
+        vehicle=replace(
+            veh,
+            mass_per_area_kgpm2=veh.mass_per_area_kgpm2 * samples.ballistic_factor,
+            ld_max=veh.ld_max * samples.ld_factor,
+        ),
+    )
+    return EnvConfig(task=task, truth=truth)
 
 
 def loss_stats(x: np.ndarray) -> dict[str, float | None]:
@@ -215,7 +190,6 @@ def run_dispersion(
     case: Case | None = None,
     sigmas: Sigmas = Sigmas(),
     atmosphere: str = "exponential",
-    grid_sigma: float = 0.5,
     open_loop: tuple[str, ...] = ("exact",),
     progress: bool = False,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -238,8 +212,8 @@ def run_dispersion(
     case = default_case(task) if case is None else case
     if case.task != task:
         raise ValueError(f"case task {case.task!r} does not match task {task!r}")
-    samples = draw_samples(case, n, seed, sigmas, grid_sigma)
-    configs = truth_groups(task, samples, atmosphere)
+    samples = draw_samples(case, n, seed, sigmas)
+    config = dispersed_config(task, samples, atmosphere)
     options = case.options()
     options["entry_fpa_rad"] = samples.entry_fpa_rad
     options["entry_velocity_mps"] = samples.entry_velocity_mps
@@ -257,15 +231,11 @@ def run_dispersion(
         "nominal_entry": case.as_json(),
         "truth_atmosphere": atmosphere,
         "sigmas": asdict(sigmas),
-        "grid_sigma": float(grid_sigma),
-        "groups": len(configs),
         "method": (
-            "entry fpa/speed errors additive normal, exact per sample; density, m/S and "
-            "(L/D)max log-normal factors; density/(m/S) combined exactly into one effective "
-            f"density factor; that factor and the L/D factor rounded to {grid_sigma:g} sigma "
-            "(the rounded values are flown); one vector env per occupied truth cell, all in "
-            "lockstep; guidance on the nominal model; open-loop policies replay eta(t) of "
-            "their nominal-case episode"
+            "entry fpa/speed errors additive normal; density, m/S and (L/D)max log-normal "
+            "factors (at the nominal C_D0); every sample flies its own truth (one vector env, "
+            "per-sub-env truth parameters); guidance on the nominal model; open-loop policies "
+            "replay eta(t) of their nominal-case episode"
         ),
         "open_loop": [p for p in open_loop if p in policies],
         "policies": {},
@@ -290,7 +260,7 @@ def run_dispersion(
             finally:
                 env.close()
             t1 = time.perf_counter()
-            out = run_batch(policy, task, n, options, configs=configs, group=samples.group)
+            out = run_batch(policy, task, n, options, config=config)
             batch_s = time.perf_counter() - t1
         except PolicyUnavailable as exc:
             summary["policies"][name] = _failed("missing", str(exc))
@@ -332,7 +302,7 @@ def summary_text(summary: dict[str, Any]) -> str:
     """Plain-text table of a dispersion summary."""
     head = (
         f"Dispersion {summary['task']}: n={summary['n']} seed={summary['seed']} "
-        f"truth={summary['truth_atmosphere']} groups={summary['groups']} sigmas={summary['sigmas']}"
+        f"truth={summary['truth_atmosphere']} sigmas={summary['sigmas']}"
     )
     rows = [
         ["policy", "mode", "nominal", "mean", "p95", "max [m/s]", "success", "failures", "wall [s]"]

@@ -1,9 +1,8 @@
-"""Monte Carlo dispersions: reproducibility, the grouping of truth models, open-loop replay."""
+"""Monte Carlo dispersions: reproducibility, per-sample truth, grouped batches, open-loop replay."""
 
 from __future__ import annotations
 
 import json
-import math
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +10,7 @@ import pytest
 
 from aeroassist_env.tasks import EnvConfig
 from eval.__main__ import main
-from eval.dispersion import Sigmas, default_case, draw_samples, run_dispersion, truth_groups
+from eval.dispersion import Sigmas, default_case, dispersed_config, draw_samples, run_dispersion
 from eval.runner import ENV_ID, OpenLoopPolicy, run_batch, run_episode
 from eval.schema import DISPERSION_SCHEMA, validate
 
@@ -42,20 +41,35 @@ def test_same_seed_same_results_other_seed_differs():
     assert not np.array_equal(a1["p/velocity_loss_mps"], a3["p/velocity_loss_mps"])
 
 
-def test_grouped_batch_matches_scalar_env_per_sample():
-    """Each sample of the grouped vector run equals a scalar episode with its own truth."""
+def _scalar_truth(config, k):
+    """Sample ``k`` of a per-sub-env truth, as a scalar EnvConfig (independent path)."""
+    truth = config.truth.take(np.array([k]))
+    atm = truth.atmosphere.__class__(density_scale=float(truth.atmosphere.density_scale[0]))
+    veh = truth.vehicle
+    veh = veh.__class__(
+        mass_per_area_kgpm2=float(veh.mass_per_area_kgpm2[0]), ld_max=float(veh.ld_max[0])
+    )
+    return EnvConfig(task=config.task, truth=truth.with_(atmosphere=atm, vehicle=veh))
+
+
+@pytest.mark.parametrize("atmosphere", ["exponential", "us76"])
+def test_dispersed_batch_matches_scalar_env_per_sample(atmosphere):
+    """Each sample of the one-env batch equals a scalar episode with its own truth."""
     case = default_case("pullup")
-    samples = draw_samples(case, 10, seed=3, sigmas=Sigmas(density=0.2, ld=0.1))
-    configs = truth_groups("pullup", samples)
-    assert len(configs) > 2  # several truth groups in lockstep
+    samples = draw_samples(case, 10, seed=3, sigmas=Sigmas(density=0.2, ld=0.1, ballistic=0.1))
+    config = dispersed_config("pullup", samples, atmosphere)
     options = {
         **case.options(),
         "entry_fpa_rad": samples.entry_fpa_rad,
         "entry_velocity_mps": samples.entry_velocity_mps,
     }
-    out = run_batch(Proportional(), "pullup", 10, options, configs=configs, group=samples.group)
+    out = run_batch(Proportional(), "pullup", 10, options, config=config)
+    assert len(np.unique(np.round(out["velocity_loss_mps"], 6))) == 10  # all truths differ
     for k in (0, 4, 9):
-        env = gym.make(ENV_ID["pullup"], config=configs[samples.group[k]])
+        cfg = _scalar_truth(config, k)
+        assert cfg.truth.atmosphere.name == atmosphere
+        assert cfg.truth.vehicle.ld_max == pytest.approx(1.67 * samples.ld_factor[k])
+        env = gym.make(ENV_ID["pullup"], config=cfg)
         opts = {
             **case.options(),
             "entry_fpa_rad": float(samples.entry_fpa_rad[k]),
@@ -67,35 +81,48 @@ def test_grouped_batch_matches_scalar_env_per_sample():
         assert out["reason"][k] == ep.final["reason"]
 
 
-def test_ballistic_factor_is_exactly_a_density_factor():
-    """Eqs. (1) see rho and m/S only as rho/(m/S): the grouping's premise."""
+def test_grouped_batch_keeps_sample_order():
+    """run_batch with one config per group puts every result back at its sample index."""
     case = default_case("cruise")
-    nominal = EnvConfig(task="cruise").nominal
-    heavy = nominal.with_(vehicle=nominal.vehicle.__class__(mass_per_area_kgpm2=330.0))
-    thin = nominal.with_(atmosphere=nominal.atmosphere.__class__(density_scale=300.0 / 330.0))
-    eps = []
-    for truth in (heavy, thin):
-        env = gym.make(ENV_ID["cruise"], config=EnvConfig(task="cruise", truth=truth))
-        eps.append(run_episode(Proportional(), "cruise", case.options(), env=env))
-    np.testing.assert_allclose(eps[0].velocity_mps, eps[1].velocity_mps, rtol=0, atol=1e-8)
-    for key, value in eps[0].final["residuals"].items():
-        assert value == pytest.approx(eps[1].final["residuals"][key], rel=1e-9, abs=1e-9)
+    configs = [
+        EnvConfig(
+            task="cruise",
+            truth=EnvConfig(task="cruise").nominal.with_(
+                atmosphere=EnvConfig().nominal.atmosphere.__class__(density_scale=s)
+            ),
+        )
+        for s in (0.7, 1.4)
+    ]
+    group = np.array([1, 0, 1, 1, 0])
+    fpa = np.linspace(-0.04, -0.03, 5)
+    out = run_batch(
+        Proportional(),
+        "cruise",
+        5,
+        {**case.options(), "entry_fpa_rad": fpa},
+        configs=configs,
+        group=group,
+    )
+    for k in range(5):
+        env = gym.make(ENV_ID["cruise"], config=configs[group[k]])
+        ep = run_episode(
+            Proportional(), "cruise", {**case.options(), "entry_fpa_rad": fpa[k]}, env=env
+        )
+        assert out["velocity_loss_mps"][k] == pytest.approx(ep.final["velocity_loss_mps"], abs=1e-6)
 
 
-def test_draws_follow_the_documented_sigmas_and_grid():
+def test_draws_follow_the_documented_sigmas():
     case = default_case("pullup")
     sig = Sigmas()
-    s = draw_samples(case, 4000, seed=0, sigmas=sig, grid_sigma=0.5)
+    s = draw_samples(case, 4000, seed=0, sigmas=sig)
     assert np.std(s.entry_fpa_rad - case.entry_fpa_rad) == pytest.approx(sig.fpa_rad, rel=0.05)
     assert np.std(s.entry_velocity_mps - case.entry_velocity_mps) == pytest.approx(5.0, rel=0.05)
     assert np.std(np.log(s.density_factor)) == pytest.approx(sig.density, rel=0.05)
+    assert np.std(np.log(s.ballistic_factor)) == pytest.approx(sig.ballistic, rel=0.05)
     assert np.std(np.log(s.ld_factor)) == pytest.approx(sig.ld, rel=0.05)
-    sigma_c = math.hypot(sig.density, sig.ballistic)
-    exact = np.log(s.density_factor / s.ballistic_factor)
-    assert np.max(np.abs(np.log(s.effective_density_factor) - exact)) <= 0.25 * sigma_c + 1e-12
-    assert np.max(np.abs(np.log(s.ld_factor_flown / s.ld_factor))) <= 0.25 * sig.ld + 1e-12
-    fine = draw_samples(case, 50, seed=0, grid_sigma=0.0)
-    assert len(np.unique(fine.group)) == 50  # no rounding: one group per sample
+    assert abs(np.mean(np.log(s.density_factor))) < 0.01
+    with pytest.raises(ValueError, match="Sigmas.ld"):
+        Sigmas(ld=-0.1)
 
 
 def test_open_loop_replay_reproduces_nominal_episode():
