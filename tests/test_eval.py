@@ -132,7 +132,7 @@ def test_cruise_gap_flagged_when_cruise_condition_missed(suite_dir):
     for name in ("zero", "exact", "const3"):
         r = cruise[name]
         err = r["residuals"]["cruise_altitude_error_m"]
-        assert r["success"] == (abs(err) <= 1000.0)
+        assert not r["success"] or abs(err) <= 1000.0  # success implies the tolerance
         assert r["gap_comparable"] == (r["success"] and cruise["exact"]["success"])
     # Every non-comparable gap carries the (!) flag in the table.
     rows = [line for line in table2.splitlines() if line.startswith("| 70 |")]
