@@ -398,7 +398,9 @@ def terminal_summary(runs: Sequence[CaseRun]) -> str:
                     err = (res.get("residuals") or {}).get("cruise_altitude_error_m")
                     text += f" {_f(None if err is None else err / 1e3, '+.1f')}km"
                 if not res["success"]:
-                    text += f" FAIL:{res['reason']}"
+                    # Ended by the task event but outside tolerance: a miss, not a crash.
+                    miss = res["reason"] in ("exit", "cruise")
+                    text += " MISS" if miss else f" FAIL:{res['reason']}"
                 cells.append(text)
             rows.append(cells)
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]

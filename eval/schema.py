@@ -41,7 +41,9 @@ POLICY_RESULT_SCHEMA: dict[str, Any] = {
         "velocity_loss_mps": _NUM_OR_NULL,
         "maneuver_time_s": _NUM_OR_NULL,
         "success": {"type": ["boolean", "null"]},
-        "reason": {"enum": ["exit", "cruise", "crash", "skip-out", "timeout", None]},
+        # The env's reasons today: exit, cruise, crash, skip-out, timeout (open set: the env
+        # may add more; readers should treat unknown ones as failures unless success is true).
+        "reason": {"type": ["string", "null"]},
         "max_abs_eta": _NUM_OR_NULL,
         "residuals": {"type": "object", "additionalProperties": _NUM_OR_NULL},
         "optimality_gap_mps": _NUM_OR_NULL,
