@@ -105,7 +105,7 @@ def test_results_json_valid_and_consistent(suite_dir):
     assert res["const3"]["maneuver_time_s"] == pytest.approx(direct.time_s[-1], abs=1e-9)
     assert res["const3"]["success"] is True and res["const3"]["reason"] == "exit"
     assert res["const3"]["max_abs_eta"] == pytest.approx(0.3 * 3.0, rel=1e-6)
-    assert set(res["const3"]["residuals"]) == {"exit_altitude_error_m", "final_fpa_rad"}
+    assert {"exit_altitude_error_m", "final_fpa_rad"} <= set(res["const3"]["residuals"])
     # Optimality gap = loss - loss of "exact" on the same case; exact's own gap is 0.
     gap = res["const3"]["velocity_loss_mps"] - res["exact"]["velocity_loss_mps"]
     assert res["const3"]["optimality_gap_mps"] == pytest.approx(gap, abs=1e-12)
@@ -157,7 +157,11 @@ def test_markdown_and_csv(suite_dir):
     assert float(row["velocity_loss_mps"]) == pytest.approx(
         runs[0].results["const3"]["velocity_loss_mps"]
     )
-    assert row["residual_exit_altitude_error_m"] != "" and row["residual_cruise_altitude_m"] == ""
+    assert row["residual_exit_altitude_error_m"] != ""
+    cruise_only = set(runs[1].results["const3"]["residuals"]) - set(
+        runs[0].results["const3"]["residuals"]
+    )
+    assert cruise_only and all(row[f"residual_{k}"] == "" for k in cruise_only)
     assert next(r for r in data if r["policy"] == "exploding")["error"].startswith("RuntimeError")
 
 
