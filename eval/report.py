@@ -268,7 +268,7 @@ def markdown_table(runs: Sequence[CaseRun], task: str) -> str:
     parts.append("")
     parts.append(
         "loss = entry speed - final speed; diff = ours - paper; gap to exact = loss - loss of "
-        "`exact` on the same case (n/a when exact is missing or failed); compute = mean "
+        "`exact` on the same case (n/a when exact is missing or raised an error); compute = mean "
         "wall time of `predict` per 1 s control step, including any solve on the first call "
         "(`compute_s_first_step` in results.json)."
     )
