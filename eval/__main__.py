@@ -371,6 +371,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "dispersion":
             return _run_dispersion(args)
         return _run_default(args)
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except _UsageError as exc:
         # Invalid combinations found after parsing: one line, exit code 2.
         sys.stderr.write(f"{PROG}: error: {exc}\n")
