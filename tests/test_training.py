@@ -250,3 +250,43 @@ def test_relative_reward_rescales_each_episode_by_its_entry() -> None:
         if done0.any():
             break
         np.testing.assert_allclose(r1, r0 * weight, rtol=1e-5)
+
+
+def test_behaviour_cloning_fits_the_exact_demonstrations(tmp_path: Path) -> None:
+    """After the warm start, the deterministic policy reproduces the exact optimum's actions on
+    the demonstration states (it did not before), and the log std is the configured one."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from training.bc import collect_demonstrations, pretrain
+    from training.vec import NativeVecEnv
+
+    env_id = TASK_ENV_ID["pullup"]
+    demos = collect_demonstrations(env_id, {}, 4, seed=0, batch=4)
+    assert demos["episodes"] >= 3 and len(demos["obs"]) == len(demos["action"])
+    # Return to go at each episode's first step = -(loss)/100 (no penalty on success).
+    first = demos["obs"][:, 4] == 0.0
+    assert np.all(demos["return_to_go"][first] < 0)
+    venv = VecNormalize(NativeVecEnv(env_id, 2), norm_reward=False)
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"net_arch": [32, 32]})
+
+    def mse() -> float:
+        act, _ = model.predict(venv.normalize_obs(demos["obs"]), deterministic=True)
+        return float(np.mean((np.clip(act, -1, 1) - demos["action"]) ** 2))
+
+    venv.obs_rms.update(demos["obs"].astype(np.float64))
+    before = mse()
+    pretrain(model, venv, demos, steps=400, log_std=-2.0, seed=0)
+    after = mse()
+    assert after < 0.01 and after < before / 3
+    assert float(model.policy.log_std.detach()[0]) == pytest.approx(-2.0)
+    gym.make(env_id).close()
+
+
+def test_behaviour_cloning_is_for_plain_ppo_only(tmp_path: Path) -> None:
+    cfg = _config(tmp_path, bc_episodes=4)
+    with pytest.raises(ValueError, match="bc_episodes"):
+        validate_args(
+            parse_args(_args(cfg, tmp_path / "o", "pullup", 512, "--variant", "residual"))
+        )

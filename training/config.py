@@ -23,6 +23,10 @@ schedule from 3e-4 to 0) and these project keys:
     Training only: weight each episode's rewards by 100 m/s / max(L*(entry), floor), L* the
     exact optimum from ``training/tables/<task>_exact_loss.npz``
     (:class:`training.vec.RelativeLossVecEnv`; absent = plain -dV/100 rewards).
+``bc_episodes``, ``bc_steps``, ``bc_log_std``
+    Warm start (:mod:`training.bc`): clone the exact optimum flown from ``bc_episodes``
+    envelope entries (default 0 = off) for ``bc_steps`` gradient steps, then set the action
+    log std to ``bc_log_std`` before PPO starts.
 
 Unknown keys raise ValueError before anything is built.
 """
@@ -53,6 +57,9 @@ PROJECT_KEYS = (
     "checkpoint_freq",
     "cruise_shaping_mps_per_km",
     "relative_reward_floor_mps",
+    "bc_episodes",
+    "bc_steps",
+    "bc_log_std",
 )
 _PPO_RESERVED = {
     "self",
@@ -85,6 +92,9 @@ class TrainConfig:
     checkpoint_freq: int
     cruise_shaping_mps_per_km: float = 0.0
     relative_reward_floor_mps: float | None = None
+    bc_episodes: int = 0
+    bc_steps: int = 5000
+    bc_log_std: float = -2.5
 
 
 def linear_schedule(initial: float) -> Any:
@@ -192,6 +202,11 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
     n_envs = integer("n_envs", 16, 1)
     n_timesteps = integer("n_timesteps", 1_000_000, 1)
     checkpoint_freq = integer("checkpoint_freq", 100_000, 1)
+    bc_episodes = integer("bc_episodes", 0, 0)
+    bc_steps = integer("bc_steps", 5000, 1)
+    bc_log_std = s.pop("bc_log_std", -2.5)
+    if not isinstance(bc_log_std, int | float) or not (-10.0 <= bc_log_std <= 1.0):
+        raise ValueError(f"bc_log_std must be a number in [-10, 1], got {bc_log_std!r}")
     policy = s.pop("policy", "MlpPolicy")
     if policy != "MlpPolicy":
         raise ValueError(f"policy must be 'MlpPolicy', got {policy!r}")
@@ -244,4 +259,7 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
         checkpoint_freq=checkpoint_freq,
         cruise_shaping_mps_per_km=float(shaping),
         relative_reward_floor_mps=None if rel is None else float(rel),
+        bc_episodes=bc_episodes,
+        bc_steps=bc_steps,
+        bc_log_std=float(bc_log_std),
     )

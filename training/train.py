@@ -92,6 +92,8 @@ def validate_args(args: argparse.Namespace) -> TrainConfig:
                 f"relative_reward_floor_mps needs {default_table_path(args.task)} "
                 f"(python -m training.reference --task {args.task})"
             )
+    if cfg.bc_episodes > 0 and args.variant != "ppo":
+        raise ValueError("bc_episodes (behaviour-cloning warm start) is for --variant ppo only")
     if cfg.cruise_shaping_mps_per_km > 0 and args.task != "cruise":
         raise ValueError("cruise_shaping_mps_per_km applies to the cruise task only")
     return cfg
@@ -201,6 +203,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     set_random_seed(args.seed)
     venv = build_vec_env(args.task, cfg, args.variant)
     prior_wall = 0.0
+    bc_info: dict[str, Any] = {}
+    t_start = time.perf_counter()
     if resume_from is not None:
         zip_path, pkl_path, step = resume_from
         if cfg.normalize is not None:
@@ -231,6 +235,19 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             tensorboard_log=args.tensorboard,
             **cfg.ppo_kwargs,
         )
+        if cfg.bc_episodes > 0:
+            from training.bc import collect_demonstrations, pretrain
+
+            t_bc = time.perf_counter()
+            demos = collect_demonstrations(cfg.env_id, cfg.env_kwargs, cfg.bc_episodes, args.seed)
+            norm_env = venv if isinstance(venv, VecNormalize) else None
+            bc_info = pretrain(model, norm_env, demos, cfg.bc_steps, cfg.bc_log_std, args.seed)
+            bc_info.update(
+                bc_episodes_kept=int(demos["episodes"]),
+                bc_demo_seconds=round(demos["seconds"], 1),
+                bc_total_seconds=round(time.perf_counter() - t_bc, 1),
+            )
+            print(f"behaviour cloning: {bc_info}", flush=True)
     run_state = {"key": _run_key(args, cfg), "wall_time_s_at_checkpoints": {}}
     if resume_from is not None and run_file.exists():
         run_state["wall_time_s_at_checkpoints"] = json.loads(run_file.read_text()).get(
@@ -238,6 +255,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         )
     run_file.write_text(json.dumps(run_state, indent=1))
     t0 = time.perf_counter()
+    prior_wall += t0 - t_start  # warm start (demonstrations + cloning) counts as training time
     start_steps = model.num_timesteps
     checkpoint = _TimedCheckpoint(
         max(ckpt_freq // venv.num_envs, 1),
@@ -282,6 +300,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "n_envs": cfg.n_envs,
         "residual_bound": cfg.residual_bound if args.variant == "residual" else None,
         "normalize": cfg.normalize is not None,
+        "behaviour_cloning": bc_info or None,
         "versions": _versions(),
         "torch_threads": 1,
         "machine": platform.machine(),

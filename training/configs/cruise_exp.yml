@@ -15,6 +15,7 @@ aeroassist_env:AeroassistCruise-v0:
   normalize: "dict(norm_obs=True, norm_reward=True, gamma=0.999)"
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
   env_kwargs:
+    failure_penalty_mps: 20000.0
     envelope: {altitude_m: [68000.0, 102000.0], velocity_mps: [8750.0, 9250.0], fpa_at_low_rad: -0.033, fpa_at_high_rad: -0.067, fpa_halfwidth_rad: 0.006}
   cruise_shaping_mps_per_km: 100.0
   vec_env: native
