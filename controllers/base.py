@@ -20,7 +20,7 @@ import numpy as np
 from aeroassist_env.observation import ObservedState, decode_observation
 from aeroassist_env.params import Model
 
-__all__ = ["Policy", "GuidancePolicy", "env_nominal"]
+__all__ = ["Policy", "GuidancePolicy", "env_nominal", "build_task_policy"]
 
 
 @runtime_checkable
@@ -42,6 +42,27 @@ def env_nominal(env: Any) -> tuple[str, Model]:
     if not hasattr(base, "nominal_model"):
         raise TypeError(f"{type(env).__name__} is not an aeroassist env (no nominal_model)")
     return base.task, base.nominal_model
+
+
+def build_task_policy(
+    classes: dict[str, type[GuidancePolicy]],
+    task: str,
+    env: Any = None,
+    nominal: Model | None = None,
+    **kwargs: Any,
+) -> GuidancePolicy:
+    """Instantiate ``classes[task]`` on ``nominal``, or on ``env``'s nominal model (default
+    :class:`Model`), checking that ``task`` matches the env's task."""
+    if nominal is None:
+        if env is None:
+            nominal = Model()
+        else:
+            env_task, nominal = env_nominal(env)
+            if env_task != task:
+                raise ValueError(f"task {task!r} does not match the env's task {env_task!r}")
+    if task not in classes:
+        raise ValueError(f"task must be one of {sorted(classes)}, got {task!r}")
+    return classes[task](task, nominal, **kwargs)
 
 
 class GuidancePolicy(ABC):

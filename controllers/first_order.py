@@ -48,7 +48,7 @@ import numpy as np
 
 from aeroassist_env.observation import ObservedState
 from aeroassist_env.params import Model, NonDimensional
-from controllers.base import GuidancePolicy, env_nominal
+from controllers.base import GuidancePolicy, build_task_policy
 from controllers.zero_order import (
     SWITCH_K,
     ZeroOrderCruise,
@@ -556,15 +556,6 @@ def make_policy(
     task: str, env: Any = None, nominal: Model | None = None, **kwargs: Any
 ) -> GuidancePolicy:
     """The first-order law for ``task`` ("pullup" | "cruise") built on ``env``'s nominal model."""
-    if nominal is None:
-        if env is None:
-            nominal = Model()
-        else:
-            env_task, nominal = env_nominal(env)
-            if env_task != task:
-                raise ValueError(f"task {task!r} does not match the env's task {env_task!r}")
-    if task == "pullup":
-        return FirstOrderPullUp(task, nominal, **kwargs)
-    if task == "cruise":
-        return FirstOrderCruise(task, nominal, **kwargs)
-    raise ValueError(f"task must be 'pullup' or 'cruise', got {task!r}")
+    return build_task_policy(
+        {"pullup": FirstOrderPullUp, "cruise": FirstOrderCruise}, task, env, nominal, **kwargs
+    )

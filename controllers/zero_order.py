@@ -67,7 +67,7 @@ from aeroassist_env.observation import (
     ObservedState,
 )
 from aeroassist_env.params import Model, NonDimensional, nondimensional
-from controllers.base import GuidancePolicy, env_nominal
+from controllers.base import GuidancePolicy, build_task_policy
 
 __all__ = [
     "SWITCH_K",
@@ -637,15 +637,6 @@ def make_policy(
     task: str, env: Any = None, nominal: Model | None = None, **kwargs: Any
 ) -> GuidancePolicy:
     """The zero-order law for ``task`` ("pullup" | "cruise") built on ``env``'s nominal model."""
-    if nominal is None:
-        if env is None:
-            nominal = Model()
-        else:
-            env_task, nominal = env_nominal(env)
-            if env_task != task:
-                raise ValueError(f"task {task!r} does not match the env's task {env_task!r}")
-    if task == "pullup":
-        return ZeroOrderPullUp(task, nominal, **kwargs)
-    if task == "cruise":
-        return ZeroOrderCruise(task, nominal, **kwargs)
-    raise ValueError(f"task must be 'pullup' or 'cruise', got {task!r}")
+    return build_task_policy(
+        {"pullup": ZeroOrderPullUp, "cruise": ZeroOrderCruise}, task, env, nominal, **kwargs
+    )
