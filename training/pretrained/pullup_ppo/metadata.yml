@@ -2,33 +2,44 @@ task: pullup
 variant: ppo
 env_id: aeroassist_env:AeroassistPullUp-v0
 seed: 0
-command: python -m training.train --task pullup --seed 0 --total-timesteps 6000000
-  --out /work/runs/pu_a_s0 --no-progress-bar --tensorboard /work/runs/tb
-config_file: training/configs/ppo.yml
+command: python -m training.train --task pullup --config training/configs/ppo_v2.yml
+  --seed 0 --out /work/runs/pu_v2_s0 --no-progress-bar
+config_file: training/configs/ppo_v2.yml
 config:
   n_envs: 32
-  n_timesteps: 3000000.0
+  n_timesteps: 6000000.0
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048
   n_epochs: 10
-  gamma: 0.999
+  gamma: 1.0
   gae_lambda: 0.98
   learning_rate: lin_5e-4
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  normalize: dict(norm_obs=True, norm_reward=True, gamma=0.999)
-  policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]),
+  normalize: dict(norm_obs=True, norm_reward=True, gamma=1.0)
+  policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]),
     activation_fn=nn.Tanh)
+  env_kwargs:
+    envelope:
+      altitude_m:
+      - 68000.0
+      - 102000.0
+      velocity_mps:
+      - 7950.0
+      - 8450.0
+      fpa_at_low_rad: -0.02
+      fpa_at_high_rad: -0.02
+      fpa_halfwidth_rad: 0.0115
   vec_env: native
   checkpoint_freq: 200000
 total_timesteps: 6004736
 resumed_from_step: null
-training_wall_time_s: 364.8
-this_session_wall_time_s: 364.8
-steps_per_second: 16460.6
+training_wall_time_s: 727.83
+this_session_wall_time_s: 727.83
+steps_per_second: 8250.2
 vec_env: native
 n_envs: 32
 residual_bound: null
@@ -41,4 +52,4 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T02:35:45Z'
+date_utc: '2026-12-13T03:00:43Z'
