@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from aeroassist_env.tasks import EnvConfig
 from eval.cases import FIGURE_CASES
 from eval.schema import RESULTS_SCHEMA, validate
 from eval.suite import CaseRun, constants, package_version
@@ -279,14 +280,16 @@ def markdown_table(runs: Sequence[CaseRun], task: str) -> str:
             "through h_f (not a like-for-like comparison)."
         )
     else:
+        stop = getattr(EnvConfig(task="cruise"), "cruise_stop", "first-upward")
+        tol_km = EnvConfig(task="cruise").cruise_altitude_tol_m / 1e3
         parts.append(
-            "Episodes end at the first upward crossing of gamma = 0 (the paper gives no "
-            "stopping rule); success = |altitude error to the cruise altitude implied by the "
-            "final speed| <= tolerance.  `(!)` marks a gap where the policy (or exact) missed "
-            "the cruise condition: a loss smaller than exact's is then *not* an improvement, "
-            "it comes from stopping short of the cruise condition (see the altitude error "
-            "and residual columns).  The paper prints no maneuver times and no exact loss "
-            "for Table 2."
+            f"Episodes end by the env's cruise stopping rule (`cruise_stop={stop!r}`, see "
+            "`AeroassistCruiseEnv`; the paper gives none); success = the vehicle levels off "
+            f"(gamma = 0) within {tol_km:g} km of the cruise altitude implied by its speed.  "
+            "`(!)` marks a gap where the policy (or exact) missed the cruise condition: a loss "
+            "smaller than exact's is then *not* an improvement, it comes from not reaching "
+            "the cruise condition (see the altitude error and residual columns).  The paper "
+            "prints no maneuver times and no exact loss for Table 2."
         )
     notes = _notes(runs)
     if notes:

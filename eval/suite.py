@@ -83,6 +83,8 @@ def constants(config: EnvConfig | None = None) -> dict[str, Any]:
         "skip_altitude_m": float(cfg.skip_altitude_m),
         "cruise_altitude_tol_m": float(cfg.cruise_altitude_tol_m),
         "nominal_atmosphere": atm.name,
+        "cruise_stop": getattr(EnvConfig(task="cruise"), "cruise_stop", None),
+        "max_time_s": float(cfg.max_time_s),
     }
     return out
 
