@@ -284,9 +284,16 @@ def test_behaviour_cloning_fits_the_exact_demonstrations(tmp_path: Path) -> None
     gym.make(env_id).close()
 
 
-def test_behaviour_cloning_is_for_plain_ppo_only(tmp_path: Path) -> None:
-    cfg = _config(tmp_path, bc_episodes=4)
-    with pytest.raises(ValueError, match="bc_episodes"):
-        validate_args(
-            parse_args(_args(cfg, tmp_path / "o", "pullup", 512, "--variant", "residual"))
-        )
+def test_residual_demonstrations_hold_the_base_action() -> None:
+    """Residual targets: base + bound * target reproduces the exact action where in bound."""
+    from controllers.zero_order import make_policy as make_zero
+    from training.bc import collect_demonstrations, residual_targets
+
+    env_id = TASK_ENV_ID["pullup"]
+    demos = collect_demonstrations(env_id, {}, 2, seed=1, batch=2, base_policy=make_zero("pullup"))
+    res = residual_targets(demos, 0.5)
+    assert res["obs"].shape == (len(demos["obs"]), 6)
+    np.testing.assert_array_equal(res["obs"][:, 5:], demos["base_action"])
+    inside = np.abs(res["action"]) < 1.0
+    rebuilt = demos["base_action"] + 0.5 * res["action"]
+    np.testing.assert_allclose(rebuilt[inside], demos["action"][inside], atol=1e-6)

@@ -23,23 +23,30 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["collect_demonstrations", "pretrain"]
+__all__ = ["collect_demonstrations", "pretrain", "residual_targets"]
 
 
 def collect_demonstrations(
-    env_id: str, env_kwargs: dict[str, Any], n_episodes: int, seed: int, batch: int = 64
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    n_episodes: int,
+    seed: int,
+    batch: int = 64,
+    base_policy: Any = None,
 ) -> dict[str, np.ndarray]:
     """Fly the exact optimum from ``n_episodes`` envelope entries; arrays of the kept steps.
 
     Returns ``obs`` (n, 5), ``action`` (n, 1), ``return_to_go`` (n,) (sum of the env rewards
-    from that step to the end), ``episodes`` (number kept) and ``seconds``.
+    from that step to the end), ``episodes`` (number kept) and ``seconds``; with
+    ``base_policy`` (residual variant) also ``base_action`` (n, 1), the base law's action
+    along the demonstrated trajectory (its tracking state follows the flown states).
     """
     import gymnasium as gym
 
     from controllers.exact import make_policy as make_exact
 
     t0 = time.perf_counter()
-    obs_all, act_all, rtg_all = [], [], []
+    obs_all, act_all, rtg_all, base_all = [], [], [], []
     kept = 0
     rng = np.random.default_rng(seed)
     done_episodes = 0
@@ -53,10 +60,13 @@ def collect_demonstrations(
         obs, _ = venv.reset(seed=int(rng.integers(2**31)))
         active = np.ones(n, dtype=bool)
         start = np.ones(n, dtype=bool)
-        traj_obs, traj_act, traj_rew, traj_active = [], [], [], []
+        traj_obs, traj_act, traj_rew, traj_active, traj_base = [], [], [], [], []
         success = np.zeros(n, dtype=bool)
         while active.any():
             action, _ = policy.predict(obs, episode_start=start)
+            if base_policy is not None:
+                base, _ = base_policy.predict(obs, episode_start=start)
+                traj_base.append(np.asarray(base, dtype=np.float32).reshape(n, 1))
             start[:] = False
             nxt, reward, term, trunc, info = venv.step(action)
             traj_obs.append(obs.copy())
@@ -75,7 +85,10 @@ def collect_demonstrations(
         r = np.stack(traj_rew, 1) * np.stack(traj_active, 1)
         m = np.stack(traj_active, 1)
         rtg = np.flip(np.cumsum(np.flip(r, 1), 1), 1)
+        b = np.stack(traj_base, 1) if traj_base else None
         for i in np.flatnonzero(success):
+            if b is not None:
+                base_all.append(b[i][m[i]])
             obs_all.append(o[i][m[i]])
             act_all.append(a[i][m[i]])
             rtg_all.append(rtg[i][m[i]])
@@ -85,13 +98,27 @@ def collect_demonstrations(
         raise RuntimeError(
             "behaviour cloning: the exact policy succeeded on no demonstration entry"
         )
-    return {
+    out = {
         "obs": np.concatenate(obs_all).astype(np.float32),
         "action": np.clip(np.concatenate(act_all), -1.0, 1.0).astype(np.float32),
         "return_to_go": np.concatenate(rtg_all).astype(np.float32),
         "episodes": kept,
         "seconds": time.perf_counter() - t0,
     }
+    if base_all:
+        out["base_action"] = np.concatenate(base_all).astype(np.float32)
+    return out
+
+
+def residual_targets(demos: dict[str, np.ndarray], bound: float) -> dict[str, np.ndarray]:
+    """Demonstrations for the residual variant: observation with the base action appended
+    (:func:`training.vec.augment_observation`) and target correction (a* - a_base) / bound,
+    clipped to [-1, 1] (corrections beyond the bound cannot be represented)."""
+    from training.vec import augment_observation
+
+    base = demos["base_action"]
+    target = np.clip((demos["action"] - base) / bound, -1.0, 1.0).astype(np.float32)
+    return {**demos, "obs": augment_observation(demos["obs"], base), "action": target}
 
 
 def pretrain(

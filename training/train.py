@@ -92,8 +92,6 @@ def validate_args(args: argparse.Namespace) -> TrainConfig:
                 f"relative_reward_floor_mps needs {default_table_path(args.task)} "
                 f"(python -m training.reference --task {args.task})"
             )
-    if cfg.bc_episodes > 0 and args.variant != "ppo":
-        raise ValueError("bc_episodes (behaviour-cloning warm start) is for --variant ppo only")
     if cfg.cruise_shaping_mps_per_km > 0 and args.task != "cruise":
         raise ValueError("cruise_shaping_mps_per_km applies to the cruise task only")
     return cfg
@@ -155,6 +153,40 @@ def latest_checkpoint(out: Path) -> tuple[Path, Path | None, int] | None:
         if best is None or step > best[2]:
             best = (zip_path, pkl if pkl.exists() else None, step)
     return best
+
+
+def _cached_demonstrations(
+    cache_dir: Path, cfg: TrainConfig, args: argparse.Namespace, base: Any
+) -> dict:
+    """Demonstrations are deterministic in (env id, env kwargs, count, seed, variant): reuse them
+    across runs (they cost one exact solve per entry)."""
+    import hashlib
+    import pickle
+
+    from training.bc import collect_demonstrations
+
+    key = repr(
+        (
+            cfg.env_id,
+            sorted(cfg.raw.get("env_kwargs", {}).items()),
+            cfg.bc_episodes,
+            args.seed,
+            args.variant,
+        )
+    )
+    path = cache_dir / (hashlib.sha256(key.encode()).hexdigest()[:16] + ".pkl")
+    if path.is_file():
+        with path.open("rb") as fh:
+            return pickle.load(fh)
+    demos = collect_demonstrations(
+        cfg.env_id, cfg.env_kwargs, cfg.bc_episodes, args.seed, base_policy=base
+    )
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("wb") as fh:
+        pickle.dump(demos, fh)
+    tmp.replace(path)
+    return demos
 
 
 def _versions() -> dict[str, str]:
@@ -236,10 +268,13 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             **cfg.ppo_kwargs,
         )
         if cfg.bc_episodes > 0:
-            from training.bc import collect_demonstrations, pretrain
+            from training.bc import pretrain, residual_targets
 
             t_bc = time.perf_counter()
-            demos = collect_demonstrations(cfg.env_id, cfg.env_kwargs, cfg.bc_episodes, args.seed)
+            base = _base_policy(args.task, cfg) if args.variant == "residual" else None
+            demos = _cached_demonstrations(out.parent / ".bc_cache", cfg, args, base)
+            if base is not None:
+                demos = residual_targets(demos, cfg.residual_bound)
             norm_env = venv if isinstance(venv, VecNormalize) else None
             bc_info = pretrain(model, norm_env, demos, cfg.bc_steps, cfg.bc_log_std, args.seed)
             bc_info.update(

@@ -19,7 +19,7 @@ aeroassist_env:AeroassistCruise-v0:
   policy_kwargs: "dict(log_std_init=-2.5, net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.Tanh)"
   env_kwargs:
     envelope: {altitude_m: [68000.0, 102000.0], velocity_mps: [8750.0, 9250.0], fpa_at_low_rad: -0.033, fpa_at_high_rad: -0.067, fpa_halfwidth_rad: 0.006}
-  cruise_shaping_mps_per_km: 100.0
+  cruise_shaping_mps_per_km: 400.0
   bc_episodes: 256
   bc_steps: 6000
   bc_log_std: -2.5
