@@ -34,6 +34,14 @@ PROG = "aeroassist-eval"
 _CFG = EnvConfig()
 _H_LO_KM, _H_HI_KM = _CFG.floor_altitude_m / 1e3, _CFG.skip_altitude_m / 1e3
 _FPA_MAX = math.pi / 2
+try:
+    from aeroassist_env.tasks import CRUISE_STOPS as _CRUISE_STOPS
+except ImportError:  # an env without selectable cruise stopping rules
+    _CRUISE_STOPS = ()
+
+
+def _env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    return {} if args.cruise_stop is None else {"cruise_stop": args.cruise_stop}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -147,6 +155,12 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
     p.add_argument(
         "--out", type=_out_dir, default=out_default, help="output directory (default: %(default)s)"
     )
+    p.add_argument(
+        "--cruise-stop",
+        choices=_CRUISE_STOPS,
+        default=None,
+        help="the cruise env's stopping rule (default: the env's default)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -237,7 +251,13 @@ def _run_default(args: argparse.Namespace) -> int:
 
     cases = PAPER_CASES if args.cases is None else [c for c in PAPER_CASES if c.slug in args.cases]
     t0 = time.perf_counter()
-    runs = run_suite(cases, _factories(args.policies), args.atmosphere, progress=not args.quiet)
+    runs = run_suite(
+        cases,
+        _factories(args.policies),
+        args.atmosphere,
+        progress=not args.quiet,
+        env_kwargs=_env_kwargs(args),
+    )
     wall = time.perf_counter() - t0
     paths = write_report(
         runs, args.out, extra={"wall_s": wall, "truth_atmosphere": args.atmosphere}
@@ -292,7 +312,13 @@ def _run_case(args: argparse.Namespace) -> int:
             case = paper_case
             break
     t0 = time.perf_counter()
-    runs = run_suite([case], _factories(args.policies), args.atmosphere, progress=not args.quiet)
+    runs = run_suite(
+        [case],
+        _factories(args.policies),
+        args.atmosphere,
+        progress=not args.quiet,
+        env_kwargs=_env_kwargs(args),
+    )
     wall = time.perf_counter() - t0
     extra = {"wall_s": wall, "truth_atmosphere": args.atmosphere}
     if args.json is not None:
@@ -342,6 +368,7 @@ def _run_dispersion(args: argparse.Namespace) -> int:
         sigmas,
         args.atmosphere,
         progress=not args.quiet,
+        env_kwargs=_env_kwargs(args),
     )
     summary["wall_s"] = time.perf_counter() - t0
     doc = to_jsonable(summary)

@@ -124,9 +124,12 @@ def draw_samples(case: Case, n: int, seed: int, sigmas: Sigmas = Sigmas()) -> Di
 
 
 def dispersed_config(
-    task: str, samples: DispersionSamples, atmosphere: str = "exponential"
+    task: str, samples: DispersionSamples, atmosphere: str = "exponential", **overrides: Any
 ) -> EnvConfig:
-    """Nominal guidance model, truth with one parameter value per sample (vector sub-env)."""
+    """Nominal guidance model, truth with one parameter value per sample (vector sub-env).
+
+    ``overrides`` are further :class:`EnvConfig` fields (e.g. ``cruise_stop``).
+    """
     nominal = EnvConfig(task=task).nominal
     veh = nominal.vehicle
     truth = nominal.with_(
@@ -137,7 +140,7 @@ def dispersed_config(
             ld_max=veh.ld_max * samples.ld_factor,
         ),
     )
-    return EnvConfig(task=task, truth=truth)
+    return EnvConfig(task=task, truth=truth, **overrides)
 
 
 def loss_stats(x: np.ndarray) -> dict[str, float | None]:
@@ -192,6 +195,7 @@ def run_dispersion(
     atmosphere: str = "exponential",
     open_loop: tuple[str, ...] = ("exact",),
     progress: bool = False,
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Fly every policy on the same ``n`` dispersed truths.
 
@@ -213,7 +217,8 @@ def run_dispersion(
     if case.task != task:
         raise ValueError(f"case task {case.task!r} does not match task {task!r}")
     samples = draw_samples(case, n, seed, sigmas)
-    config = dispersed_config(task, samples, atmosphere)
+    env_kwargs = dict(env_kwargs or {})
+    config = dispersed_config(task, samples, atmosphere, **env_kwargs)
     options = case.options()
     options["entry_fpa_rad"] = samples.entry_fpa_rad
     options["entry_velocity_mps"] = samples.entry_velocity_mps
@@ -230,6 +235,8 @@ def run_dispersion(
         "seed": int(seed),
         "nominal_entry": case.as_json(),
         "truth_atmosphere": atmosphere,
+        "env_kwargs": env_kwargs,
+        "cruise_stop": getattr(config, "cruise_stop", None) if task == "cruise" else None,
         "sigmas": asdict(sigmas),
         "method": (
             "entry fpa/speed errors additive normal; density, m/S and (L/D)max log-normal "
@@ -245,7 +252,7 @@ def run_dispersion(
     for name, factory in tqdm(list(policies.items()), disable=not progress, leave=False):
         t0 = time.perf_counter()
         try:
-            env = gym.make(ENV_ID[task])
+            env = gym.make(ENV_ID[task], **env_kwargs)
             try:
                 policy = factory(task, env)
                 # The undispersed case first: the reference for the spread (and, for open-loop

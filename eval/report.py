@@ -280,10 +280,11 @@ def markdown_table(runs: Sequence[CaseRun], task: str) -> str:
             "through h_f (not a like-for-like comparison)."
         )
     else:
-        stop = getattr(EnvConfig(task="cruise"), "cruise_stop", "first-upward")
+        stops = sorted({str(r.cruise_stop) for r in runs})
+        stop = stops[0] if len(stops) == 1 else ", ".join(stops)
         tol_km = EnvConfig(task="cruise").cruise_altitude_tol_m / 1e3
         parts.append(
-            f"Episodes end by the env's cruise stopping rule (`cruise_stop={stop!r}`, see "
+            f"Episodes end by the env's cruise stopping rule (`cruise_stop={stop}`, see "
             "`AeroassistCruiseEnv`; the paper gives none); success = the vehicle levels off "
             f"(gamma = 0) within {tol_km:g} km of the cruise altitude implied by its speed.  "
             "`(!)` marks a gap where the policy (or exact) missed the cruise condition: a loss "

@@ -140,10 +140,15 @@ class CaseRun:
     results: dict[str, dict[str, Any]]
     episodes: dict[str, Episode] = field(default_factory=dict)
     truth_atmosphere: str = "exponential"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    cruise_stop: str | None = None
 
     def as_json(self) -> dict[str, Any]:
         out = self.case.as_json()
         out["truth_atmosphere"] = self.truth_atmosphere
+        out["env_kwargs"] = dict(self.env_kwargs)
+        if self.case.task == "cruise":
+            out["cruise_stop"] = self.cruise_stop
         out["results"] = self.results
         return out
 
@@ -179,17 +184,25 @@ def evaluate_case(
     density_scale: float | None = None,
     on_policy_done: Callable[[str, dict[str, Any]], None] | None = None,
     on_policy_start: Callable[[str], None] | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> CaseRun:
     """Fly every policy once on ``case`` (truth atmosphere ``atmosphere``, nominal guidance).
 
     Each policy gets its own fresh env; its factory sees that env (task and *nominal* model).
+    ``env_kwargs`` are further env arguments (EnvConfig fields, e.g. ``cruise_stop``).
     """
     results: dict[str, dict[str, Any]] = {}
     episodes: dict[str, Episode] = {}
+    env_kwargs = dict(env_kwargs or {})
+    probe = gym.make(ENV_ID[case.task], **env_kwargs)  # fails early on a bad env argument
+    cruise_stop = getattr(probe.unwrapped.config, "cruise_stop", None)
+    probe.close()
     for name, factory in policies.items():
         if on_policy_start is not None:
             on_policy_start(name)
-        env = gym.make(ENV_ID[case.task], atmosphere=atmosphere, density_scale=density_scale)
+        env = gym.make(
+            ENV_ID[case.task], atmosphere=atmosphere, density_scale=density_scale, **env_kwargs
+        )
         t0 = time.perf_counter()
         try:
             try:
@@ -225,7 +238,7 @@ def evaluate_case(
     truth = atmosphere or "exponential"
     if density_scale is not None and density_scale != 1.0:
         truth += f" x{density_scale:g}"
-    return CaseRun(case, results, episodes, truth)
+    return CaseRun(case, results, episodes, truth, env_kwargs, cruise_stop)
 
 
 def run_suite(
@@ -233,6 +246,7 @@ def run_suite(
     policies: Mapping[str, PolicyFactory],
     atmosphere: str | None = None,
     progress: bool = True,
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> list[CaseRun]:
     """Evaluate every case; a tqdm progress bar (stderr) counts (case, policy) pairs."""
     from tqdm import tqdm
@@ -248,7 +262,7 @@ def run_suite(
             def done(name: str, res: dict[str, Any]) -> None:
                 bar.update(1)
 
-            runs.append(evaluate_case(case, policies, atmosphere, None, done, start))
+            runs.append(evaluate_case(case, policies, atmosphere, None, done, start, env_kwargs))
     finally:
         bar.close()
     return runs

@@ -374,6 +374,7 @@ CASE_ARGS = ["case", "--task", "pullup", "--entry-velocity-mps", "8200", "--entr
         (["--cases", "pullup_55km"], "--cases: unknown case"),
         (["--out", __file__], "--out: must be a directory"),
         (["--frobnicate"], "unrecognized arguments"),
+        (["--cruise-stop", "never"], "--cruise-stop"),
     ],
 )
 def test_invalid_arguments_one_line_error(argv, needle, capsys):
@@ -387,3 +388,21 @@ def test_invalid_arguments_one_line_error(argv, needle, capsys):
     assert len(lines) == 1, cap.err
     assert needle in lines[0]
     assert "Traceback" not in cap.err and cap.out == ""
+
+
+def test_env_kwargs_reach_the_env_and_the_results(tmp_path):
+    from aeroassist_env.tasks import CRUISE_STOPS
+
+    runs = {
+        stop: run_suite(
+            [CASE_C70], {"c": _const(0.3)}, progress=False, env_kwargs={"cruise_stop": stop}
+        )[0]
+        for stop in CRUISE_STOPS
+    }
+    for stop, run in runs.items():
+        env = gym.make(ENV_ID["cruise"], cruise_stop=stop)
+        direct = run_episode(ConstantEta(0.3), "cruise", CASE_C70.options(), env=env)
+        assert run.results["c"]["maneuver_time_s"] == pytest.approx(direct.final["maneuver_time_s"])
+        assert run.as_json()["cruise_stop"] == stop
+        write_report([run], tmp_path / stop)
+        assert f"cruise_stop={stop}" in (tmp_path / stop / "table2.md").read_text()
