@@ -177,7 +177,7 @@ def _cached_demonstrations(
     path = cache_dir / (hashlib.sha256(key.encode()).hexdigest()[:16] + ".pkl")
     if path.is_file():
         with path.open("rb") as fh:
-            return pickle.load(fh)
+            return {**pickle.load(fh), "from_cache": True}
     demos = collect_demonstrations(
         cfg.env_id, cfg.env_kwargs, cfg.bc_episodes, args.seed, base_policy=base
     )
@@ -280,6 +280,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             bc_info.update(
                 bc_episodes_kept=int(demos["episodes"]),
                 bc_demo_seconds=round(demos["seconds"], 1),
+                bc_demos_from_cache=bool(demos.get("from_cache", False)),
                 bc_total_seconds=round(time.perf_counter() - t_bc, 1),
             )
             print(f"behaviour cloning: {bc_info}", flush=True)

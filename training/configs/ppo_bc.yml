@@ -3,7 +3,7 @@
 # (the critic is pre-trained on the raw returns), small initial exploration noise.
 aeroassist_env:AeroassistCruise-v0:
   n_envs: 32
-  n_timesteps: !!float 4e6
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048
@@ -28,7 +28,7 @@ aeroassist_env:AeroassistCruise-v0:
 
 aeroassist_env:AeroassistPullUp-v0:
   n_envs: 32
-  n_timesteps: !!float 4e6
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048

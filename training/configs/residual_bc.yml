@@ -5,7 +5,7 @@
 # cruise 0.6 (eta 1.8): the zero-order law never levels off under the 'apex' stopping rule.
 aeroassist_env:AeroassistCruise-v0:
   n_envs: 32
-  n_timesteps: !!float 4e6
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048
@@ -21,7 +21,7 @@ aeroassist_env:AeroassistCruise-v0:
   policy_kwargs: "dict(log_std_init=-2.5, net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.Tanh)"
   env_kwargs:
     envelope: {altitude_m: [68000.0, 102000.0], velocity_mps: [8750.0, 9250.0], fpa_at_low_rad: -0.033, fpa_at_high_rad: -0.067, fpa_halfwidth_rad: 0.006}
-  cruise_shaping_mps_per_km: 100.0
+  cruise_shaping_mps_per_km: 400.0
   residual_bound: 0.6
   bc_episodes: 256
   bc_steps: 6000
@@ -31,7 +31,7 @@ aeroassist_env:AeroassistCruise-v0:
 
 aeroassist_env:AeroassistPullUp-v0:
   n_envs: 32
-  n_timesteps: !!float 4e6
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048

@@ -53,3 +53,9 @@ versions:
 torch_threads: 1
 machine: x86_64
 date_utc: '2026-12-13T03:00:43Z'
+selected_step: 4800000
+selection:
+  n_validation: 48
+  validation_seed: 2024
+  score: 0.259
+training_wall_time_s_to_selected_step: 558.85
