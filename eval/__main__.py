@@ -5,7 +5,7 @@
     python -m eval [--out DIR] [--policies zero,first,...] [--cases pullup_90km,...]
     python -m eval case --task pullup|cruise --entry-altitude-km H --entry-velocity-mps V
                         --entry-fpa-rad G [--exit-altitude-km HF] [--policies ...]
-                        [--atmosphere exponential|us76] [--json FILE] [--out DIR]
+                        [--atmosphere exponential|us76] [--json FILE] [--out DIR (results/case)]
     python -m eval dispersion --task pullup|cruise --n N --seed S [--json FILE] [--out DIR]
                         [--policies ...] [--atmosphere ...] [--sigma-... X]
 
@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     case = sub.add_parser("case", help="one entry condition, every policy")
     _add_entry(case, required=True)
-    _add_common(case, None)
+    _add_common(case, "results/case")
 
     disp = sub.add_parser("dispersion", help="Monte Carlo: dispersed truth, nominal guidance")
     _add_entry(disp, required=False)
@@ -323,10 +323,12 @@ def _run_case(args: argparse.Namespace) -> int:
     extra = {"wall_s": wall, "truth_atmosphere": args.atmosphere}
     if args.json is not None:
         atomic_write_text(args.json, json_dumps(results_document(runs, extra)))
-    if args.out is not None:
-        write_report(runs, args.out, extra=extra, all_figures=True)
+    paths = write_report(runs, args.out, extra=extra, all_figures=True)
     _print(terminal_summary(runs) + "\n" + markdown_table(runs, case.task))
-    _print(f"\n{case.label}: {wall:.1f} s\n")
+    written = f"{args.out}/ ({len(paths['figures'])} figures)"
+    if args.json is not None:
+        written += f" and {args.json}"
+    _print(f"\n{case.label}: {wall:.1f} s; wrote {written}\n")
     return 0
 
 

@@ -252,6 +252,7 @@ def test_cli_case_non_paper_entry(tmp_path, capsys, task, entry):
     out = tmp_path / "case.json"
     argv = ["case", "--task", task, "--entry-altitude-km", entry[0], "--entry-velocity-mps"]
     argv += [entry[1], "--entry-fpa-rad", entry[2], *entry[3:], "--json", str(out), "--quiet"]
+    argv += ["--out", str(tmp_path / "out")]
     assert main(argv) == 0
     doc = json.loads(out.read_text())
     validate(doc, RESULTS_SCHEMA)
@@ -261,6 +262,8 @@ def test_cli_case_non_paper_entry(tmp_path, capsys, task, entry):
         assert case["exit_altitude_m"] == 88e3
     _check_registry_results(case["results"], task)
     assert "policy" in capsys.readouterr().out
+    assert json.loads((tmp_path / "out" / "results.json").read_text()) == doc  # same run
+    assert len(list((tmp_path / "out").glob("*.png"))) == 3
 
 
 def test_case_non_paper_entry_simple_policy_matches_env():
