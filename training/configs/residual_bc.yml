@@ -12,7 +12,7 @@ aeroassist_env:AeroassistCruise-v0:
   n_epochs: 10
   gamma: 1.0
   gae_lambda: 0.95
-  learning_rate: lin_1e-4
+  learning_rate: lin_3e-5
   clip_range: 0.1
   ent_coef: 0.0
   vf_coef: 0.5
@@ -27,7 +27,7 @@ aeroassist_env:AeroassistCruise-v0:
   bc_steps: 6000
   bc_log_std: -2.5
   vec_env: native
-  checkpoint_freq: 200000
+  checkpoint_freq: 100000
 
 aeroassist_env:AeroassistPullUp-v0:
   n_envs: 32

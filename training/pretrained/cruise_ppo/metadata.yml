@@ -1,9 +1,9 @@
 task: cruise
 variant: ppo
 env_id: aeroassist_env:AeroassistCruise-v0
-seed: 0
-command: python -m training.train --task cruise --variant ppo --config training/configs/ppo_bc.yml
-  --seed 0 --out /work/runs/cr_bcF_s0 --no-progress-bar
+seed: 2
+command: python -m training.train --task cruise --config training/configs/ppo_bc.yml
+  --seed 2 --out /work/runs/cr_bcG_s2 --no-progress-bar
 config_file: training/configs/ppo_bc.yml
 config:
   n_envs: 32
@@ -14,7 +14,7 @@ config:
   n_epochs: 10
   gamma: 1.0
   gae_lambda: 0.95
-  learning_rate: lin_1e-4
+  learning_rate: lin_3e-5
   clip_range: 0.1
   ent_coef: 0.0
   vf_coef: 0.5
@@ -38,23 +38,24 @@ config:
   bc_steps: 6000
   bc_log_std: -2.5
   vec_env: native
-  checkpoint_freq: 200000
+  checkpoint_freq: 100000
 total_timesteps: 1007616
 resumed_from_step: null
-training_wall_time_s: 280.92
-this_session_wall_time_s: 214.87
-steps_per_second: 4689.4
+training_wall_time_s: 298.72
+this_session_wall_time_s: 237.88
+steps_per_second: 4235.7
 vec_env: native
 n_envs: 32
 residual_bound: null
 normalize: true
 behaviour_cloning:
-  bc_actor_mse: 0.0003895305562764406
-  bc_critic_mse: 0.007974185049533844
-  bc_samples: 41027
-  bc_episodes_kept: 255
-  bc_demo_seconds: 292.9
-  bc_total_seconds: 63.0
+  bc_actor_mse: 0.0005912018241360784
+  bc_critic_mse: 0.003771289484575391
+  bc_samples: 41694
+  bc_episodes_kept: 256
+  bc_demo_seconds: 258.4
+  bc_demos_from_cache: true
+  bc_total_seconds: 56.9
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -63,10 +64,10 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T03:19:39Z'
-selected_step: 200000
+date_utc: '2026-12-13T03:29:43Z'
+selected_step: 600000
 selection:
   n_validation: 48
   validation_seed: 2024
-  score: 0.711
-training_wall_time_s_to_selected_step: 117.05
+  score: 0.548
+training_wall_time_s_to_selected_step: 187.64
