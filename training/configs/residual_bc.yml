@@ -2,7 +2,8 @@
 # cloning the exact optimum as corrections (training/bc.py), then fine-tuned; gamma = 1,
 # no reward normalization, small initial exploration noise.
 # Pull-up bound 0.5 (eta 1.5) covers the zero-order law's worst excess (100 km: 1.73 vs 0.58);
-# cruise 0.6 (eta 1.8): the zero-order law never levels off under the 'apex' stopping rule.
+# cruise 2.0 (any correction): under the 'apex' rule the zero-order law never levels off and the
+# optimum needs corrections up to 1.14 (2.7 % of demonstration steps beyond 0.6, which failed).
 aeroassist_env:AeroassistCruise-v0:
   n_envs: 32
   n_timesteps: !!float 1e6
@@ -22,7 +23,7 @@ aeroassist_env:AeroassistCruise-v0:
   env_kwargs:
     envelope: {altitude_m: [68000.0, 102000.0], velocity_mps: [8750.0, 9250.0], fpa_at_low_rad: -0.033, fpa_at_high_rad: -0.067, fpa_halfwidth_rad: 0.006}
   cruise_shaping_mps_per_km: 400.0
-  residual_bound: 0.6
+  residual_bound: 2.0
   bc_episodes: 256
   bc_steps: 6000
   bc_log_std: -2.5

@@ -2,25 +2,25 @@ task: pullup
 variant: ppo
 env_id: aeroassist_env:AeroassistPullUp-v0
 seed: 0
-command: python -m training.train --task pullup --config training/configs/ppo_v2.yml
-  --seed 0 --out /work/runs/pu_v2_s0 --no-progress-bar
-config_file: training/configs/ppo_v2.yml
+command: python -m training.train --task pullup --config training/configs/ppo_bc.yml
+  --seed 0 --out /work/runs/pu_bcF_s0 --no-progress-bar
+config_file: training/configs/ppo_bc.yml
 config:
   n_envs: 32
-  n_timesteps: 6000000.0
+  n_timesteps: 1000000.0
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048
   n_epochs: 10
   gamma: 1.0
-  gae_lambda: 0.98
-  learning_rate: lin_5e-4
-  clip_range: 0.2
+  gae_lambda: 0.95
+  learning_rate: lin_1e-4
+  clip_range: 0.1
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  normalize: dict(norm_obs=True, norm_reward=True, gamma=1.0)
-  policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[128, 128], vf=[128, 128]),
+  normalize: dict(norm_obs=True, norm_reward=False)
+  policy_kwargs: dict(log_std_init=-2.5, net_arch=dict(pi=[128, 128], vf=[128, 128]),
     activation_fn=nn.Tanh)
   env_kwargs:
     envelope:
@@ -33,17 +33,28 @@ config:
       fpa_at_low_rad: -0.02
       fpa_at_high_rad: -0.02
       fpa_halfwidth_rad: 0.0115
+  bc_episodes: 256
+  bc_steps: 6000
+  bc_log_std: -2.5
   vec_env: native
   checkpoint_freq: 200000
-total_timesteps: 6004736
+total_timesteps: 1007616
 resumed_from_step: null
-training_wall_time_s: 727.83
-this_session_wall_time_s: 727.83
-steps_per_second: 8250.2
+training_wall_time_s: 205.8
+this_session_wall_time_s: 99.32
+steps_per_second: 10145.5
 vec_env: native
 n_envs: 32
 residual_bound: null
 normalize: true
+behaviour_cloning:
+  bc_actor_mse: 2.7691075956681743e-05
+  bc_critic_mse: 0.00012036802945658565
+  bc_samples: 62154
+  bc_episodes_kept: 256
+  bc_demo_seconds: 81.0
+  bc_demos_from_cache: false
+  bc_total_seconds: 104.9
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -52,10 +63,10 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T03:00:43Z'
-selected_step: 4800000
+date_utc: '2026-12-13T03:25:11Z'
+selected_step: 200000
 selection:
   n_validation: 48
   validation_seed: 2024
-  score: 0.259
-training_wall_time_s_to_selected_step: 558.85
+  score: 0.199
+training_wall_time_s_to_selected_step: 118.58
