@@ -297,3 +297,60 @@ def test_residual_demonstrations_hold_the_base_action() -> None:
     inside = np.abs(res["action"]) < 1.0
     rebuilt = demos["base_action"] + 0.5 * res["action"]
     np.testing.assert_allclose(rebuilt[inside], demos["action"][inside], atol=1e-6)
+
+
+def test_cruise_shaping_penalizes_the_final_altitude_error_only() -> None:
+    """Shaping subtracts coef * |altitude error| at a cruise end (success or not), nothing else."""
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from training.vec import CruiseShapingVecEnv
+
+    class Stub(VecEnv):
+        def __init__(self) -> None:
+            box = spaces.Box(-1, 1, (5,), np.float32)
+            super().__init__(3, box, spaces.Box(-1, 1, (1,), np.float32))
+
+        def reset(self):  # type: ignore[override]
+            return np.zeros((3, 5), np.float32)
+
+        def step_async(self, actions):  # type: ignore[override]
+            pass
+
+        def step_wait(self):  # type: ignore[override]
+            infos = [
+                {"reason": "cruise", "residuals": {"cruise_altitude_error_m": -500.0}},
+                {"reason": "crash", "residuals": {"cruise_altitude_error_m": float("nan")}},
+                {},
+            ]
+            return self.reset(), np.full(3, -0.1, np.float32), np.array([True, True, False]), infos
+
+        def close(self): ...
+        def get_attr(self, *a, **k):  # type: ignore[override]
+            return [None] * 3
+
+        def set_attr(self, *a, **k): ...
+        def env_method(self, *a, **k): ...
+        def env_is_wrapped(self, *a, **k): ...
+
+    venv = CruiseShapingVecEnv(Stub(), penalty_mps_per_km=400.0, reward_scale_mps=100.0)
+    venv.reset()
+    _, reward, _, _ = venv.step(np.zeros((3, 1), np.float32))
+    np.testing.assert_allclose(reward, [-0.1 - 400 * 0.5 / 100, -0.1, -0.1], rtol=1e-6)
+
+
+def test_validation_entries_are_inside_the_envelope_and_not_the_paper_cases() -> None:
+    from aeroassist_env import EnvConfig
+    from training.evaluate import grid_cases, paper_cases
+    from training.select import validation_cases
+
+    for task in ("pullup", "cruise"):
+        cases = validation_cases(task, 48, 2024)
+        assert cases == validation_cases(task, 48, 2024)  # seeded
+        env = EnvConfig(task=task).entry_envelope
+        h = np.array([c["entry_altitude_m"] for c in cases])
+        assert np.all((h >= env.altitude_m[0]) & (h <= env.altitude_m[1]))
+        test = {
+            tuple(round(x, 6) for x in c.values()) for c in paper_cases(task) + grid_cases(task)
+        }
+        assert not test & {tuple(round(x, 6) for x in c.values()) for c in cases}

@@ -46,8 +46,13 @@ def _rows(task: str, policy: str, results: dict[str, Any]) -> list[str]:
         if "cruise_altitude_error_m" in p:
             alt = f"{np.max(np.abs(p['cruise_altitude_error_m'])):.0f} / "
             alt += f"{np.max(np.abs(g['cruise_altitude_error_m'])):.0f}"
-        steps = meta.get("total_timesteps", "")
-        wall = meta.get("training_wall_time_s", "")
+        steps = meta.get("selected_step", meta.get("total_timesteps", ""))
+        wall = meta.get(
+            "training_wall_time_s_to_selected_step", meta.get("training_wall_time_s", "")
+        )
+        bc = meta.get("behaviour_cloning") or {}
+        if bc.get("bc_demos_from_cache"):
+            wall = f"{wall} + {bc['bc_demo_seconds']} demos"
         sps = meta.get("steps_per_second", "")
         rows.append(
             f"| {task} | {policy} | {meta.get('seed', '')} | {' | '.join(cells)} | {succ} | "
@@ -96,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             f"### {task}",
             "",
             f"| task | policy | seed | {' | '.join(heads)} | paper success | grid success | "
-            "grid gap mean / max [%] | max abs alt err paper / grid [m] | steps | wall [s] | SPS |",
+            "grid gap mean / max [%] | max abs alt err paper / grid [m] | steps (selected) | "
+            "wall to it [s] | SPS |",
             "|" + "---|" * (len(heads) + 10),
         ]
         for policy, results in entries:
