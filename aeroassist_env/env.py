@@ -415,9 +415,11 @@ class AeroassistCruiseEnv(AeroassistEnv):
     current speed under the nominal model (what the vehicle knows on board).
 
     ## Rewards
-    Per step as the pull-up.  At the gamma = 0 crossing: -cruise_penalty_mps_per_km *
-    |altitude error in km| / reward_scale_mps (default 200 m/s per km).  Crash, skip-out and
-    timeout: -failure_penalty_mps / reward_scale_mps.
+    Per step as the pull-up.  A cruise end that misses the condition (outside the tolerance,
+    or not level): -cruise_penalty_mps_per_km * |altitude error in km| / reward_scale_mps
+    (default 200 m/s per km); a success carries no penalty, so within the tolerance the return
+    is minus the velocity loss, the exact solver's objective.  Crash, skip-out and timeout:
+    -failure_penalty_mps / reward_scale_mps.
 
     ## Starting State
     Without options: h_i ~ U(70, 100) km, V_i ~ U(8800, 9200) m/s, gamma_i within +-0.005 rad

@@ -151,7 +151,8 @@ class EnvConfig:
     cruise_altitude_tol_m : float
         Cruise success tolerance on the altitude error (default 1 km).
     cruise_penalty_mps_per_km : float
-        Cruise terminal penalty per km of |altitude error| (default 200 m/s per km).
+        Cruise terminal penalty per km of |altitude error| when the cruise condition is missed
+        (default 200 m/s per km; none within the tolerance).
     cruise_stop : str
         Cruise stopping rule, ``"apex"`` (default) or ``"first-upward"`` (module docstring).
     exit_altitude_m : float or None
@@ -419,7 +420,11 @@ def score_terminal(
         level = np.abs(gamma) <= 1e-6
         success = reached & level & (np.abs(err) <= cfg.cruise_altitude_tol_m)
         err_km = np.where(np.isfinite(err), np.abs(err) / 1000.0, 10.0)
-        penalty = penalty + np.where(reached, cfg.cruise_penalty_mps_per_km * err_km, 0.0)
+        # Penalize misses only: inside the tolerance the objective is the velocity loss alone,
+        # the same problem the exact solver solves (controllers.exact), so rewards and the
+        # optimality gap agree on what is optimal.
+        miss = reached & ~success
+        penalty = penalty + np.where(miss, cfg.cruise_penalty_mps_per_km * err_km, 0.0)
     out["success"] = success
     out["penalty_mps"] = penalty
     return out

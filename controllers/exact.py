@@ -12,7 +12,12 @@ to CasADi symbols by calling it with ``xp=casadi``: no second copy of the dynami
 * cruise (7b-c): gamma(t_f) = 0 and the exact dimensional cruise condition (22b)
   (1/2) rho V S C_L*/m = V/r - g/V, written as ln[(1/2) rho V S C_L*/m] - ln[V/r - g/V] = 0
   (well scaled: one unit per scale height), the same residual as
-  :func:`aeroassist_env.tasks.score_terminal` (``cruise_condition_residual``);
+  :func:`aeroassist_env.tasks.score_terminal` (``cruise_condition_residual``).  By default the
+  final altitude may lie within the env's success tolerance of the cruise altitude (an offset
+  s with |s| <= tol - 5 m and psi(V, h - s) = 0), so that the solution is the optimum of the
+  env's task and no policy that meets the cruise condition can lose less; the slack is worth
+  ~30 m/s per km on the paper cases (the optimum sits at the low edge).
+  ``SolverOptions(cruise_altitude_tol_m=0.0)`` solves the paper's (7c) exactly;
 * path bounds: |eta| <= eta_max, floor <= h <= skip-out altitude (the env's failure events).
 
 Transcription.  Hermite-Simpson direct collocation (separated form) on a uniform mesh in the
@@ -108,6 +113,12 @@ class SolverOptions:
         upward gamma = 0 crossing, the env's cruise termination event (NOTES.md item 7).  The
         paper's problem (7b-c) has no such constraint: its optimum dives below the cruise
         altitude and climbs back, reaching gamma = 0 from above at the cruise altitude.
+    cruise_altitude_tol_m : float or None
+        Cruise only: the final altitude may lie within this distance of the cruise altitude
+        implied by the final speed (the env's success tolerance).  ``None`` (default): the
+        config's ``cruise_altitude_tol_m`` less a 5 m margin, i.e. the optimum of the env's
+        task, which an open-loop replay (within ~1 m of the NLP) still meets.  ``0.0``: the
+        paper's problem (7c), the exact cruise condition.
     """
 
     max_iter: int = 300
@@ -116,6 +127,7 @@ class SolverOptions:
     min_duration_s: float = 5.0
     max_duration_s: float = 1500.0
     cruise_first_crossing: bool = False
+    cruise_altitude_tol_m: float | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
@@ -224,6 +236,7 @@ class ExactSolution:
     exit_altitude_m: float
     terminal_multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0))
     guess_source: str = ""
+    cruise_altitude_error_m: float = math.nan
 
     @property
     def max_abs_eta(self) -> float:
@@ -284,6 +297,9 @@ def scaled_rhs_function(model: Model) -> casadi.Function:
     d = eom((0.0, phys[0], phys[1], phys[2]), eta, model, casadi)
     out = casadi.vertcat(*[T_SCALE_S * big_t * d[i + 1] / scale[i] for i in range(3)])
     return casadi.Function("rhs", [xs, eta, big_t, off], [out], ["xs", "eta", "T", "off"], ["dxs"])
+
+
+CRUISE_TOL_MARGIN_M = 5.0  # the NLP stays this far inside the env's cruise altitude tolerance
 
 
 @lru_cache(maxsize=16)
@@ -507,6 +523,8 @@ class _Transcription:
         p_hf = op.parameter()  # scaled exit altitude (pull-up)
         floor_s = op.parameter()
         skip_s = op.parameter()
+        p_tol = op.parameter()  # scaled cruise altitude tolerance
+        s_shift = None
         hstep = 1.0 / n
         f_nodes = rhs.map(n + 1)(x, u, casadi.repmat(big_t, 1, n + 1), casadi.repmat(off, 1, n + 1))
         f_mid = rhs.map(n)(xm, um, casadi.repmat(big_t, 1, n), casadi.repmat(off, 1, n))
@@ -531,7 +549,12 @@ class _Transcription:
             op.subject_to(self.c_terminal[0])
             op.subject_to(xf[1] >= 0.0)  # climbing through h_f: excludes t_f = 0 (NOTES item 8)
         else:
-            self.c_terminal = [xf[1] == 0.0, psi(xf, off) == 0.0]
+            # Cruise condition (22b) at an altitude shifted by s, |s| <= tol: h_f - h_c(V_f) = s
+            # (psi(V, h - s) = 0 <=> h - s is the cruise altitude of V).  tol = 0 is (7c).
+            s_shift = op.variable()
+            op.subject_to(op.bounded(-p_tol, s_shift, p_tol))
+            xf_shifted = casadi.vertcat(xf[0], xf[1], xf[2] - s_shift)
+            self.c_terminal = [xf[1] == 0.0, psi(xf_shifted, off) == 0.0]
             for c in self.c_terminal:
                 op.subject_to(c)
             if opts.cruise_first_crossing:
@@ -555,9 +578,13 @@ class _Transcription:
         self.op, self.x, self.xm, self.u, self.um, self.big_t = op, x, xm, u, um, big_t
         self.off, self.x0, self.p_hf, self.floor_s, self.skip_s = off, x0, p_hf, floor_s, skip_s
         self.floor_m, self.skip_m = floor_m, skip_m
+        self.p_tol, self.s_shift = p_tol, s_shift
 
-    def solve(self, entry: tuple[float, float, float], hf: float, guess: Guess) -> ExactSolution:
+    def solve(
+        self, entry: tuple[float, float, float], hf: float, guess: Guess, tol_m: float = 0.0
+    ) -> ExactSolution:
         op, n = self.op, self.n
+        op.set_value(self.p_tol, tol_m / H_SCALE_M)
         h_i, v_i, g_i = entry
         sc = Scaling(v_i, h_i)
         op.set_value(self.off, sc.offset)
@@ -586,6 +613,8 @@ class _Transcription:
         op.set_initial(self.u, np.clip(ug, -eta_max, eta_max)[None, :])
         op.set_initial(self.um, np.clip(umg, -eta_max, eta_max)[None, :])
         op.set_initial(self.big_t, t_f / T_SCALE_S)
+        if self.s_shift is not None:
+            op.set_initial(self.s_shift, 0.0)
         op.set_initial(op.lam_g, 0.0)
         c0 = time.perf_counter()
         try:
@@ -606,6 +635,7 @@ class _Transcription:
         # the defect is already integrated over the interval, so no division is needed).
         costates = -lam.T
         term = np.array([float(value(op.dual(c))) for c in self.c_terminal])
+        shift_m = float(value(self.s_shift)) * H_SCALE_M if self.s_shift is not None else 0.0
         states = sc.to_physical(x.T)
         states_mid = sc.to_physical(xm.T)
         t_f = big_t * T_SCALE_S
@@ -620,9 +650,12 @@ class _Transcription:
         else:
             if abs(states[-1, 1]) > 1e-5:
                 problems.append(f"final flight-path angle {states[-1, 1]:.3g} rad")
-            resid = float(terminal_functions(self.model)(x[:, -1], sc.offset))
+            shifted = x[:, -1] - np.array([0.0, 0.0, shift_m / H_SCALE_M])
+            resid = float(terminal_functions(self.model)(shifted, sc.offset))
             if abs(resid) > 1e-4:
                 problems.append(f"cruise condition residual {resid:.3g}")
+            if abs(shift_m) > tol_m + 1e-3:
+                problems.append(f"cruise altitude error {shift_m:.3g} m beyond {tol_m:g} m")
         if min(states[:, 2].min(), states_mid[:, 2].min()) < self.floor_m - 1.0:
             problems.append("altitude floor violated")
         success = converged and not problems
@@ -652,6 +685,7 @@ class _Transcription:
             exit_altitude_m=hf if self.task == "pullup" else math.nan,
             terminal_multipliers=term,
             guess_source=guess.source,
+            cruise_altitude_error_m=shift_m if self.task == "cruise" else math.nan,
         )
 
 
@@ -774,11 +808,14 @@ def solve_exact(
     tr = _transcription(
         task, model, n_intervals, float(cfg.floor_altitude_m), float(cfg.skip_altitude_m), opts
     )
-    sol = tr.solve(entry, hf, guess)
+    tol_m = opts.cruise_altitude_tol_m
+    if tol_m is None:  # the env task's tolerance, 5 m inside it (see SolverOptions)
+        tol_m = max(cfg.cruise_altitude_tol_m - CRUISE_TOL_MARGIN_M, 0.0)
+    sol = tr.solve(entry, hf, guess, tol_m)
     if not sol.success and (warm_start in ("auto", "simple", None)):
         spent = sol.solve_time_s
         for extra in _fallback_guesses(task, entry, hf, model, cfg):
-            retry = tr.solve(entry, hf, extra)
+            retry = tr.solve(entry, hf, extra, tol_m)
             spent += retry.solve_time_s
             if retry.success:
                 return replace(

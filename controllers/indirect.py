@@ -158,6 +158,14 @@ def solve_indirect(
     cruise = direct.task == "cruise"
     hf_s = (direct.exit_altitude_m - h_i) / H_SCALE_M if not cruise else 0.0
     psi_fn = terminal_functions(model)
+    # The direct optimum may end off the exact cruise altitude, within the tolerance: the BVP
+    # keeps that altitude offset s fixed, psi(V, h - s) = 0 (the same terminal manifold).
+    shift_m = (
+        direct.cruise_altitude_error_m
+        if cruise and math.isfinite(direct.cruise_altitude_error_m)
+        else 0.0
+    )
+    shift = np.array([0.0, 0.0, shift_m / H_SCALE_M])
     n = len(direct.t_mid_s)
 
     # Initial mesh: nodes and midpoints; costates (known at midpoints) interpolated to nodes.
@@ -177,7 +185,7 @@ def solve_indirect(
     big_t0 = direct.t_f_s / T_SCALE_S
     if cruise:
         nu0 = float(direct.terminal_multipliers[1]) if direct.terminal_multipliers.size > 1 else 0.0
-        grad = np.asarray(fns["psi_grad"](xs[-1], off)).ravel()
+        grad = np.asarray(fns["psi_grad"](xs[-1] - shift, off)).ravel()
         if abs(grad[2]) > 1e-12:
             nu0 = lam[-1, 2] / grad[2]
         p0 = np.array([big_t0, nu0])
@@ -198,11 +206,11 @@ def solve_indirect(
         ham_f = float(fns["H_star"](yb, p[0], off))
         res = [ya[0] - x0[0], ya[1] - x0[1], ya[2] - x0[2]]
         if cruise:
-            grad = np.asarray(fns["psi_grad"](yb[:3], off)).ravel()
+            grad = np.asarray(fns["psi_grad"](yb[:3] - shift, off)).ravel()
             nu = p[1]
             res += [
                 yb[1],
-                float(psi_fn(yb[:3], off)),
+                float(psi_fn(yb[:3] - shift, off)),
                 yb[3] - (-1.0 + nu * grad[0]),
                 yb[5] - nu * grad[2],
                 ham_f,

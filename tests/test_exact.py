@@ -154,9 +154,13 @@ def test_replay_cruise_in_env_reaches_cruise_point(cruise_70):
     assert ep.final["reason"] == "cruise" and ep.final["success"]
     assert abs(ep.final["velocity_loss_mps"] - cruise_70.velocity_loss_mps) < 0.5
     assert abs(ep.final["maneuver_time_s"] - cruise_70.t_f_s) < 1.0
-    assert abs(ep.final["residuals"]["cruise_altitude_error_m"]) < 50.0
+    # The optimum of the env's task uses the altitude tolerance (5 m inside it).
+    err = ep.final["residuals"]["cruise_altitude_error_m"]
+    assert abs(err) <= 1000.0
+    assert abs(err - cruise_70.cruise_altitude_error_m) < 5.0
     assert ep.fpa_rad.min() < -0.01  # it did dive below before reaching the cruise point
-    # The NLP's terminal state meets the env's own cruise-condition residual (22b).
+    # The NLP's terminal state, scored by the env's own definitions (22b): the altitude error
+    # the NLP reports, inside the tolerance, and success.
     final = tuple(np.array([x]) for x in (0.0, *cruise_70.states[-1]))
     scored = score_terminal(
         final,
@@ -166,8 +170,29 @@ def test_replay_cruise_in_env_reaches_cruise_point(cruise_70):
         np.array([9000.0]),
         np.array([np.nan]),
     )
+    assert scored["cruise_altitude_error_m"][0] == pytest.approx(
+        cruise_70.cruise_altitude_error_m, abs=0.1
+    )
+    assert scored["success"][0]
+
+
+def test_strict_cruise_condition_option_is_the_papers_problem(cruise_70):
+    """cruise_altitude_tol_m = 0 solves (7c) exactly; the env task's tolerance can only help."""
+    strict = solve_exact(*CRUISE_70, options=SolverOptions(cruise_altitude_tol_m=0.0))
+    assert strict.success, strict.message
+    assert abs(strict.cruise_altitude_error_m) < 1e-3
+    final = tuple(np.array([x]) for x in (0.0, *strict.states[-1]))
+    scored = score_terminal(
+        final,
+        np.array([-1.0]),
+        np.array([REASON_CODE["cruise"]]),
+        EnvConfig(task="cruise"),
+        np.array([9000.0]),
+        np.array([np.nan]),
+    )
     assert abs(scored["cruise_condition_residual"][0]) < 1e-6
-    assert abs(scored["cruise_altitude_error_m"][0]) < 1.0
+    assert cruise_70.velocity_loss_mps < strict.velocity_loss_mps
+    assert abs(solve_indirect(strict, Model()).velocity_loss_mps - strict.velocity_loss_mps) < 0.2
 
 
 def test_any_feasible_control_loses_more(pullup_90):
