@@ -6,7 +6,7 @@
 # optimum needs corrections up to 1.14 (2.7 % of demonstration steps beyond 0.6, which failed).
 aeroassist_env:AeroassistCruise-v0:
   n_envs: 32
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 3e6
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048

@@ -3,11 +3,11 @@ variant: residual
 env_id: aeroassist_env:AeroassistCruise-v0
 seed: 0
 command: python -m training.train --task cruise --variant residual --config training/configs/residual_bc.yml
-  --seed 0 --out /work/runs/cr_resbcH_s0 --no-progress-bar
+  --seed 0 --out /work/runs/cr_resbcI_s0 --no-progress-bar
 config_file: training/configs/residual_bc.yml
 config:
   n_envs: 32
-  n_timesteps: 1000000.0
+  n_timesteps: 3000000.0
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048
@@ -40,11 +40,11 @@ config:
   bc_log_std: -2.5
   vec_env: native
   checkpoint_freq: 100000
-total_timesteps: 1007616
+total_timesteps: 3006464
 resumed_from_step: null
-training_wall_time_s: 115.82
-this_session_wall_time_s: 92.91
-steps_per_second: 10845.3
+training_wall_time_s: 300.4
+this_session_wall_time_s: 268.79
+steps_per_second: 11185.3
 vec_env: native
 n_envs: 32
 residual_bound: 2.0
@@ -56,7 +56,7 @@ behaviour_cloning:
   bc_episodes_kept: 255
   bc_demo_seconds: 322.7
   bc_demos_from_cache: true
-  bc_total_seconds: 22.1
+  bc_total_seconds: 30.7
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -65,10 +65,10 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T03:34:34Z'
-selected_step: 1007616
+date_utc: '2026-12-13T03:39:59Z'
+selected_step: 2200000
 selection:
   n_validation: 48
   validation_seed: 2024
-  score: 3.275
-training_wall_time_s_to_selected_step: 115.82
+  score: -0.122
+training_wall_time_s_to_selected_step: 227.9
