@@ -428,10 +428,10 @@ class AeroassistCruiseEnv(AeroassistEnv):
 
     ## Episode End
     Reason "cruise" (``cruise_stop="apex"``, the default): at the first crossing of gamma = 0,
-    in either direction, within ``cruise_altitude_tol_m`` (default 1 km) of the cruise
+    in either direction, within ``cruise_altitude_tol_m`` (default 250 m) of the cruise
     altitude implied by the speed (success), or else at the first downward crossing of
-    gamma = 0, the top of a climb, or on climbing out through the top of the tolerance band
-    (failures, scored).  The bottom of a dive below the cruise
+    gamma = 0, the top of a climb, or on climbing ``cruise_overshoot_m`` (1 km) above the
+    cruise altitude (failures, scored).  The bottom of a dive below the cruise
     altitude does not end the episode: from the paper's entries it lies 1.3-4.1 km low even
     at eta = eta_max, so no policy could succeed there.  ``cruise_stop="first-upward"`` ends
     at the first upward crossing instead.  Also terminated on crash or skip-out; truncated at

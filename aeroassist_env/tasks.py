@@ -18,8 +18,8 @@ Two maneuvers from the paper:
   - ``"apex"`` (default): the episode ends at the first crossing of gamma = 0 (22a), in either
     direction, where ``|altitude error| <= cruise_altitude_tol_m`` (success); otherwise at the
     first *downward* crossing, the top of a climb (failure, scored), or when the vehicle
-    climbs out through the top of the tolerance band (altitude error > +tolerance with
-    gamma > 0: it overshot without levelling off; failure, scored).  An upward crossing
+    climbs ``cruise_overshoot_m`` (1 km) above the cruise altitude (it overshot without
+    levelling off; failure, scored).  An upward crossing
     outside the band (the bottom of a dive below the cruise altitude) does not end it.
   - ``"first-upward"``: the episode ends at the first upward crossing of gamma = 0 and is
     scored there (success if within tolerance).
@@ -149,12 +149,19 @@ class EnvConfig:
     failure_penalty_mps : float
         Penalty for crash, skip-out and timeout, in m/s of velocity (default 2000 m/s).
     cruise_altitude_tol_m : float
-        Cruise success tolerance on the altitude error (default 1 km).
+        Cruise success tolerance on the altitude error (default 250 m).  The cruise loss is
+        sensitive to the final altitude (about 29 m/s per km on the paper's cases, the optimum
+        sitting at the low edge of the band), so the band must be narrow next to 1 km: 250 m
+        is worth at most ~7.5 m/s (2 %) of slack and still leaves room for closed-loop capture.
     cruise_penalty_mps_per_km : float
         Cruise terminal penalty per km of |altitude error| when the cruise condition is missed
         (default 200 m/s per km; none within the tolerance).
     cruise_stop : str
         Cruise stopping rule, ``"apex"`` (default) or ``"first-upward"`` (module docstring).
+    cruise_overshoot_m : float
+        ``"apex"`` rule: climbing this far above the cruise altitude ends the episode as a miss
+        (default 1 km, 4x the tolerance: the cruise was lost; a law creeping up at a small
+        positive gamma would otherwise fly on to the time limit).
     exit_altitude_m : float or None
         Pull-up exit altitude h_f; ``None`` means h_f = entry altitude (the paper's choice).
     envelope : EntryEnvelope or None
@@ -171,9 +178,10 @@ class EnvConfig:
     max_time_s: float = 1000.0
     reward_scale_mps: float = 100.0
     failure_penalty_mps: float = 2000.0
-    cruise_altitude_tol_m: float = 1000.0
+    cruise_altitude_tol_m: float = 250.0
     cruise_penalty_mps_per_km: float = 200.0
     cruise_stop: str = "apex"
+    cruise_overshoot_m: float = 1000.0
     exit_altitude_m: float | None = None
     envelope: EntryEnvelope | None = None
 
@@ -192,6 +200,7 @@ class EnvConfig:
         _check_range("failure_penalty_mps", self.failure_penalty_mps, 0.0, 1e6)
         _check_range("cruise_altitude_tol_m", self.cruise_altitude_tol_m, 0.0, 1e5)
         _check_range("cruise_penalty_mps_per_km", self.cruise_penalty_mps_per_km, 0.0, 1e6)
+        _check_range("cruise_overshoot_m", self.cruise_overshoot_m, self.cruise_altitude_tol_m, 1e5)
         if self.cruise_stop not in CRUISE_STOPS:
             raise ValueError(
                 f"EnvConfig.cruise_stop must be one of {CRUISE_STOPS}, got {self.cruise_stop!r}"
@@ -330,8 +339,8 @@ def event_values(
     Pull-up: ``h - h_f`` (climbing through the exit altitude).  Cruise, ``"first-upward"``:
     ``gamma`` (upward crossing of gamma = 0, constraint 22a).  Cruise, ``"apex"``: ``gamma``
     (kept only within the tolerance, :func:`event_accepted`), ``-gamma`` (the top of a climb)
-    and ``err - tol`` with ``err = h - h_cruise(V)`` (climbing out through the top of the
-    tolerance band: the vehicle overshot the cruise altitude without levelling off).  Then
+    and ``err - overshoot`` with ``err = h - h_cruise(V)`` (climbing through
+    ``cruise_overshoot_m`` above the cruise altitude: it overshot without levelling off).  Then
     crash ``floor - h`` and skip-out ``h - h_skip``.  Floats or numpy arrays.
     """
     _, v, gamma, h = state
@@ -342,7 +351,7 @@ def event_values(
         truth = cfg.truth_model if truth is None else truth
         xp = math if isinstance(v, float) else np
         over = h - cruise_altitude_m(v, truth, xp, guess_m=h, iterations=3)
-        return gamma, -gamma, over - cfg.cruise_altitude_tol_m, crash, skip
+        return gamma, -gamma, over - cfg.cruise_overshoot_m, crash, skip
     return gamma, crash, skip
 
 
@@ -350,8 +359,8 @@ def event_accepted(index: int, state: State, cfg: EnvConfig, truth: Model) -> np
     """Whether located event ``index`` ends the episode (numpy arrays of located states).
 
     ``"apex"`` rule: an upward gamma = 0 crossing (the bottom of a dive) ends the episode only
-    within ``cruise_altitude_tol_m`` of the cruise altitude; leaving the band through its top
-    ends it only while climbing (gamma > 0).
+    within ``cruise_altitude_tol_m`` of the cruise altitude; passing ``cruise_overshoot_m``
+    above it ends it only while climbing (gamma > 0).
     """
     _, v, gamma, h = state
     if cfg.task == "cruise" and cfg.cruise_stop == "apex":

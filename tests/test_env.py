@@ -27,6 +27,7 @@ from aeroassist_env.dynamics import eom, rk4_step
 
 IDS = ["aeroassist_env:AeroassistPullUp-v0", "aeroassist_env:AeroassistCruise-v0"]
 PAPER_PULLUP = {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
+TOL = EnvConfig().cruise_altitude_tol_m
 PAPER_CRUISE = {"entry_altitude_m": 70e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.035}
 
 
@@ -210,7 +211,7 @@ def test_cruise_first_upward_rule_scores_the_dive_bottom() -> None:
     residual, err = _cruise_condition(info)
     assert res["cruise_condition_residual"] == pytest.approx(residual)
     assert res["cruise_altitude_error_m"] == pytest.approx(err, abs=1e-3)
-    assert info["success"] == (abs(err) <= 1000.0)
+    assert info["success"] == (abs(err) <= TOL)
     assert "final_eta" in res
 
 
@@ -222,7 +223,7 @@ def test_first_upward_crossing_is_too_low_on_paper_cases_even_at_eta_max(h_km, f
     options = {"entry_altitude_m": h_km * 1e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": fpa}
     _, info, _, _ = fly(env, options, law=lambda obs: np.array([1.0], dtype=np.float32))
     assert info["reason"] == "cruise"
-    assert info["residuals"]["cruise_altitude_error_m"] < -1000.0
+    assert info["residuals"]["cruise_altitude_error_m"] < -1000.0  # far beyond the tolerance
 
 
 def test_cruise_apex_rule() -> None:
@@ -236,7 +237,7 @@ def test_cruise_apex_rule() -> None:
     assert fpa.min() < 0 and fpa[-2] > 0  # climbed after the dive, then gamma came down to 0
     residual, err = _cruise_condition(info)
     assert info["residuals"]["cruise_altitude_error_m"] == pytest.approx(err, abs=1e-3)
-    assert err < -1000.0 and not info["success"]
+    assert err < -TOL and not info["success"]
 
     # A vehicle levelling off within tolerance ends at that crossing, whichever direction.
     m = Model()
@@ -244,7 +245,7 @@ def test_cruise_apex_rule() -> None:
     h_c = cruise_altitude_m(v, m, math)
     env = gym.make(IDS[1]).unwrapped
     obs, _ = env.reset(
-        options={"entry_altitude_m": h_c + 300.0, "entry_velocity_mps": v, "entry_fpa_rad": -0.001}
+        options={"entry_altitude_m": h_c + 100.0, "entry_velocity_mps": v, "entry_fpa_rad": -0.001}
     )
     k = 0
     while True:
@@ -253,14 +254,14 @@ def test_cruise_apex_rule() -> None:
         if term or trunc:
             break
     assert info["reason"] == "cruise" and info["success"]
-    assert abs(info["residuals"]["cruise_altitude_error_m"]) <= 1000.0
+    assert abs(info["residuals"]["cruise_altitude_error_m"]) <= TOL
     assert info["fpa_rad"] == pytest.approx(0.0, abs=1e-9)
 
     # Creeping up through the band at a small positive gamma never levels off: the episode
-    # ends, as a miss, where the vehicle leaves the band through its top.
+    # ends, as a miss, where the vehicle passes cruise_overshoot_m above the cruise altitude.
     env = gym.make(IDS[1]).unwrapped
     env.reset(
-        options={"entry_altitude_m": h_c - 500.0, "entry_velocity_mps": v, "entry_fpa_rad": 0.0015}
+        options={"entry_altitude_m": h_c - 100.0, "entry_velocity_mps": v, "entry_fpa_rad": 0.0015}
     )
     while True:
         _, _, term, trunc, info = env.step(np.array([-0.5 / 3.0], dtype=np.float32))
@@ -268,7 +269,8 @@ def test_cruise_apex_rule() -> None:
             break
     assert info["reason"] == "cruise" and not info["success"]
     assert info["fpa_rad"] > 0
-    assert info["residuals"]["cruise_altitude_error_m"] == pytest.approx(1000.0, abs=1e-3)
+    overshoot = EnvConfig().cruise_overshoot_m
+    assert info["residuals"]["cruise_altitude_error_m"] == pytest.approx(overshoot, abs=1e-3)
 
 
 @pytest.mark.parametrize("atmosphere", ["exponential", "us76"])
@@ -621,6 +623,7 @@ def test_bad_reset_options_raise_naming_the_field(options, field) -> None:
         ({"density_scale": -1.0}, "density_scale"),
         ({"bogus": 1}, "bogus"),
         ({"cruise_stop": "never"}, "cruise_stop"),
+        ({"cruise_overshoot_m": 10.0}, "cruise_overshoot_m"),
     ],
 )
 def test_bad_config_raises_naming_the_field(kwargs, field) -> None:
