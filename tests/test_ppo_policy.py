@@ -41,7 +41,8 @@ def test_shipped_policy_loads_and_succeeds_on_a_paper_case(task: str) -> None:
     assert ep.final["success"], ep.final
     assert np.all(np.abs(ep.eta) <= env.unwrapped.nominal_model.vehicle.eta_max + 1e-9)
     if task == "cruise":  # the terminal cruise condition is met, not traded for speed
-        assert abs(ep.final["residuals"]["cruise_altitude_error_m"]) <= 1000.0
+        tol = env.unwrapped.config.cruise_altitude_tol_m
+        assert abs(ep.final["residuals"]["cruise_altitude_error_m"]) <= tol
     # Metadata recorded beside the model.
     meta = yaml.safe_load((_shipped(task) / "metadata.yml").read_text())
     for key in (

@@ -201,9 +201,10 @@ class CruiseShapingVecEnv(VecEnvWrapper):
     """Training-only shaping for the cruise task: at the end of every episode that reached a
     cruise crossing (success or not), add ``-penalty_mps_per_km * |altitude error| / scale``.
 
-    The env penalizes the altitude error only outside the 1 km tolerance, so inside it the return
-    is flat in the error and a loss-minimizing policy drifts to the edge of the tolerance, where
-    a small change in the entry flips it to failure.  A gentle slope inside the tolerance keeps
+    The env penalizes the altitude error only outside its tolerance, so inside it the return is
+    flat in the error and a loss-minimizing policy drifts to the edge of the tolerance (each km
+    above the cruise altitude saves tens of m/s), where a small change in the entry flips it to
+    failure.  A gentle slope inside the tolerance keeps
     the policy near the centre (the reported losses are the env's, without this term).
     """
 
