@@ -349,10 +349,35 @@ def event_values(
         return h - exit_altitude_m, crash, skip
     if cfg.cruise_stop == "apex":
         truth = cfg.truth_model if truth is None else truth
-        xp = math if isinstance(v, float) else np
-        over = h - cruise_altitude_m(v, truth, xp, guess_m=h, iterations=3)
-        return gamma, -gamma, over - cfg.cruise_overshoot_m, crash, skip
+        return gamma, -gamma, _overshoot_value(v, gamma, h, cfg, truth), crash, skip
     return gamma, crash, skip
+
+
+_OVERSHOOT_FPA_WEIGHT_M = 1e5  # m per rad: makes gamma commensurate with an altitude error
+
+
+def _overshoot_value(v: Any, gamma: Any, h: Any, cfg: EnvConfig, truth: Model) -> Any:
+    """min(err - overshoot, K gamma): >= 0 only when climbing AND past the overshoot altitude.
+
+    Continuous (so the crossing can be located) and cheap: the cruise altitude, a Newton
+    solve, is only computed where gamma > 0.
+    """
+    if isinstance(v, float):
+        if gamma <= 0.0:
+            return _OVERSHOOT_FPA_WEIGHT_M * gamma
+        err = h - cruise_altitude_m(v, truth, math, guess_m=h, iterations=3)
+        if not math.isfinite(err):
+            return _OVERSHOOT_FPA_WEIGHT_M * gamma if gamma <= 0.0 else -1.0
+        return min(err - cfg.cruise_overshoot_m, _OVERSHOOT_FPA_WEIGHT_M * gamma)
+    val = _OVERSHOOT_FPA_WEIGHT_M * np.asarray(gamma, dtype=float)
+    pos = np.flatnonzero(val > 0.0)
+    if pos.size:
+        sub = truth.take(pos) if truth.batch_size is not None else truth
+        err = h[pos] - cruise_altitude_m(v[pos], sub, np, guess_m=h[pos], iterations=3)
+        val[pos] = np.where(
+            np.isfinite(err), np.minimum(err - cfg.cruise_overshoot_m, val[pos]), -1.0
+        )
+    return val
 
 
 def event_accepted(index: int, state: State, cfg: EnvConfig, truth: Model) -> np.ndarray:
