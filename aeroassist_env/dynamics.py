@@ -112,7 +112,7 @@ def locate_crossing(
     dt: float,
     event: Callable[[State], np.ndarray],
     model: Model,
-    time_tol_s: float = 1e-9,
+    time_tol_s: float = 1e-7,
     max_iter: int = 60,
 ) -> tuple[np.ndarray, State]:
     """Locate, inside one RK4 step, where ``event(state)`` crosses zero upward.

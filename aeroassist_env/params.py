@@ -301,7 +301,7 @@ class Model:
         """A copy with some fields replaced (frozen dataclass convenience)."""
         return replace(self, **changes)
 
-    @property
+    @cached_property  # read in the vector env's hot path
     def batch_size(self) -> int | None:
         """Length of the per-sub-env parameter arrays (a dispersed truth), None if all scalar.
 
