@@ -3,7 +3,7 @@ variant: ppo
 env_id: aeroassist_env:AeroassistCruise-v0
 seed: 2
 command: python -m training.train --task cruise --config training/configs/ppo_bc.yml
-  --seed 2 --out /work/runs/cr_bcG_s2 --no-progress-bar
+  --seed 2 --out /work/runs/cr_bcJ_s2 --no-progress-bar
 config_file: training/configs/ppo_bc.yml
 config:
   n_envs: 32
@@ -41,9 +41,9 @@ config:
   checkpoint_freq: 100000
 total_timesteps: 1007616
 resumed_from_step: null
-training_wall_time_s: 298.72
-this_session_wall_time_s: 237.88
-steps_per_second: 4235.7
+training_wall_time_s: 231.01
+this_session_wall_time_s: 174.38
+steps_per_second: 5778.2
 vec_env: native
 n_envs: 32
 residual_bound: null
@@ -55,7 +55,7 @@ behaviour_cloning:
   bc_episodes_kept: 256
   bc_demo_seconds: 258.4
   bc_demos_from_cache: true
-  bc_total_seconds: 56.9
+  bc_total_seconds: 54.4
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -64,10 +64,10 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T03:29:43Z'
-selected_step: 600000
+date_utc: '2026-12-13T03:56:14Z'
+selected_step: 800000
 selection:
   n_validation: 48
   validation_seed: 2024
-  score: 0.548
-training_wall_time_s_to_selected_step: 187.64
+  score: 6.577
+training_wall_time_s_to_selected_step: 195.33

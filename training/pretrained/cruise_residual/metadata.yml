@@ -3,7 +3,7 @@ variant: residual
 env_id: aeroassist_env:AeroassistCruise-v0
 seed: 0
 command: python -m training.train --task cruise --variant residual --config training/configs/residual_bc.yml
-  --seed 0 --out /work/runs/cr_resbcI_s0 --no-progress-bar
+  --seed 0 --out /work/runs/cr_resbcJ_s0 --no-progress-bar
 config_file: training/configs/residual_bc.yml
 config:
   n_envs: 32
@@ -42,9 +42,9 @@ config:
   checkpoint_freq: 100000
 total_timesteps: 3006464
 resumed_from_step: null
-training_wall_time_s: 300.4
-this_session_wall_time_s: 268.79
-steps_per_second: 11185.3
+training_wall_time_s: 468.21
+this_session_wall_time_s: 408.81
+steps_per_second: 7354.1
 vec_env: native
 n_envs: 32
 residual_bound: 2.0
@@ -56,7 +56,7 @@ behaviour_cloning:
   bc_episodes_kept: 255
   bc_demo_seconds: 322.7
   bc_demos_from_cache: true
-  bc_total_seconds: 30.7
+  bc_total_seconds: 57.3
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -65,10 +65,10 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T03:39:59Z'
-selected_step: 2200000
+date_utc: '2026-12-13T04:00:11Z'
+selected_step: 2800000
 selection:
   n_validation: 48
   validation_seed: 2024
-  score: -0.122
-training_wall_time_s_to_selected_step: 227.9
+  score: 5.397
+training_wall_time_s_to_selected_step: 448.28
