@@ -10,17 +10,24 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
+# Run as a script (python benchmarks/controllers.py) this file's folder comes first on sys.path
+# and its name would shadow the ``controllers`` package.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
-import aeroassist_env  # noqa: F401
-from aeroassist_env.observation import encode_observation
-from aeroassist_env.params import Model
-from aeroassist_env.tasks import cruise_altitude_m
-from controllers import first_order, zero_order
-from eval.runner import ENV_ID, run_episode
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import aeroassist_env  # noqa: E402, F401
+from aeroassist_env.observation import encode_observation  # noqa: E402
+from aeroassist_env.params import Model  # noqa: E402
+from aeroassist_env.tasks import cruise_altitude_m  # noqa: E402
+from controllers import first_order, zero_order  # noqa: E402
+from eval.runner import ENV_ID, run_episode  # noqa: E402
 
 CASES = {
     "pullup": {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02},
