@@ -56,3 +56,36 @@ def test_table2_exact_le_every_policy_meeting_the_cruise_condition(entry) -> Non
         # A policy that misses the cruise condition may well lose less: only successes count.
         if final["success"]:
             assert exact["velocity_loss_mps"] <= final["velocity_loss_mps"] + 0.05, name
+
+
+GRID_CORNERS = {
+    "pullup": [(h, v, g) for h in (70e3, 100e3) for v in (8000.0, 8400.0) for g in (-0.03, -0.01)],
+    "cruise": [
+        (h, v, -0.035 - 1e-6 * (h - 70e3) + dg)
+        for h in (70e3, 100e3)
+        for v in (8800.0, 9200.0)
+        for dg in (-0.005, 0.005)
+    ],
+}
+
+
+@pytest.mark.parametrize("task", ["pullup", "cruise"])
+def test_no_policy_beats_exact_at_the_envelope_corners(task) -> None:
+    """Off the paper cases too (where a local optimum would show): every successful policy
+    loses at least the exact optimum."""
+    compared = 0
+    for entry in GRID_CORNERS[task]:
+        exact = _fly("exact", task, entry)
+        assert exact["success"], (entry, exact["reason"])
+        for name in ("zero", "first", "ppo", "residual_ppo"):
+            try:
+                final = _fly(name, task, entry)
+            except PolicyUnavailable:
+                continue
+            if final["success"]:
+                compared += 1
+                assert exact["velocity_loss_mps"] <= final["velocity_loss_mps"] + 0.05, (
+                    entry,
+                    name,
+                )
+    assert compared >= len(GRID_CORNERS[task])  # the check compared something
