@@ -882,6 +882,22 @@ class ExactPolicy(GuidancePolicy):
     def reset(self) -> None:
         self._slots.clear()
 
+    def diagnostics(self) -> dict[str, Any]:
+        """What the optimizer planned for batch slot 0 (reported by the eval suite)."""
+        if 0 not in self._slots:
+            return {}
+        sol = self._slots[0][0]
+        return {
+            "status": sol.status,
+            "success": bool(sol.success),
+            "message": sol.message,
+            "planned_velocity_loss_mps": float(sol.velocity_loss_mps),
+            "planned_t_f_s": float(sol.t_f_s),
+            "planned_cruise_altitude_error_m": float(sol.cruise_altitude_error_m),
+            "solve_time_s": float(sol.solve_time_s),
+            "iterations": int(sol.iterations),
+        }
+
     def _solve(self, h: float, v: float, g: float, hf: float, warm: Any = None) -> ExactSolution:
         key = (
             self.task,

@@ -142,6 +142,10 @@ def test_replay_in_env_reproduces_optimum(pullup_90):
     )
     assert ep.final["reason"] == "exit"
     assert abs(ep.final["velocity_loss_mps"] - pullup_90.velocity_loss_mps) < 0.5
+    diag = policy.diagnostics()
+    assert diag["success"] and diag["planned_velocity_loss_mps"] == pytest.approx(
+        pullup_90.velocity_loss_mps, abs=1e-3
+    )
     assert abs(ep.final["maneuver_time_s"] - pullup_90.t_f_s) < 1.0
 
 
