@@ -436,6 +436,19 @@ def first_order_quadrature_scalar(
     return z * sum_r, (tz_a * sum_r + z * sum_a, tz_b * sum_r + z * sum_b), min_d0
 
 
+def _corrected_scalar(
+    eta0: float, quad_args: tuple, root_slope: float, nd: Any, nodes: tuple
+) -> float:
+    """eta0 + eps eta1 for one state (both maneuvers): the quadrature (35)-(36), eq. (30) in
+    its non-singular form, and the zero-order command where the correction is undefined
+    (the open-loop arc leaves delta > 0, the root is degenerate, or eta1 is not finite)."""
+    _, (l1u, l1g), min_d0 = first_order_quadrature_scalar(*quad_args, nd, nodes)
+    eta1 = eta1_nonsingular(eta0, l1u, l1g, quad_args[6], nd)
+    if min_d0 <= 0.0 or root_slope == 0.0 or not math.isfinite(eta1):
+        return eta0
+    return eta0 + nd.epsilon * eta1
+
+
 class FirstOrderPullUp(ZeroOrderPullUp):
     """First-order pull-up law eta0 + eps eta1 (30)-(36) on top of the zero-order law (17b)/(21).
 
@@ -475,13 +488,9 @@ class FirstOrderPullUp(ZeroOrderPullUp):
         dd = math.exp(-beta * h_t) - delta
         u = math.log(v / self.nd.circular_velocity_mps)
         e0, lam_u, tang, fz = pullup_setup(gamma, dd, zf, self.nd, math)
-        _, (l1u, l1g), min_d0 = first_order_quadrature_scalar(
-            u, gamma, delta, zf, e0, 0.0, lam_u, tang, self.nd, self.nodes_list
+        return _corrected_scalar(
+            eta0, (u, gamma, delta, zf, e0, 0.0, lam_u, tang), fz, self.nd, self.nodes_list
         )
-        eta1 = eta1_nonsingular(eta0, l1u, l1g, lam_u, self.nd)
-        if min_d0 <= 0.0 or fz == 0.0 or not math.isfinite(eta1):
-            return eta0
-        return eta0 + self.nd.epsilon * eta1
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         eta0 = super().command(obs, new_episode)
@@ -527,13 +536,9 @@ class FirstOrderCruise(ZeroOrderCruise):
         delta = math.exp(-self.nd.beta_per_m * h)
         u = math.log(v / self.nd.circular_velocity_mps)
         e0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, self.nd)
-        _, (l1u, l1g), min_d0 = first_order_quadrature_scalar(
-            u, gamma, delta, zf, e0, -1.0, lam_u, tang, self.nd, self.nodes_list
+        return _corrected_scalar(
+            eta0, (u, gamma, delta, zf, e0, -1.0, lam_u, tang), gz, self.nd, self.nodes_list
         )
-        eta1 = eta1_nonsingular(eta0, l1u, l1g, lam_u, self.nd)
-        if min_d0 <= 0.0 or gz == 0.0 or not math.isfinite(eta1):
-            return eta0
-        return eta0 + self.nd.epsilon * eta1
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         eta0 = super().command(obs, new_episode)

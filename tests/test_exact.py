@@ -39,6 +39,19 @@ def cruise_70():
     return solve_exact(*CRUISE_70)
 
 
+def _score_cruise_end(sol):
+    """The env's terminal scoring (22b) of an NLP's final state (entry V = 9000 m/s)."""
+    final = tuple(np.array([x]) for x in (0.0, *sol.states[-1]))
+    return score_terminal(
+        final,
+        np.array([-1.0]),
+        np.array([REASON_CODE["cruise"]]),
+        EnvConfig(task="cruise"),
+        np.array([9000.0]),
+        np.array([np.nan]),
+    )
+
+
 def test_paper_90km_pullup_is_48(pullup_90):
     """Paper: the exact optimum of the 90 km pull-up loses 48 m/s (NOTES.md item 3)."""
     sol = pullup_90
@@ -160,20 +173,12 @@ def test_replay_cruise_in_env_reaches_cruise_point(cruise_70):
     assert abs(ep.final["maneuver_time_s"] - cruise_70.t_f_s) < 1.0
     # The optimum of the env's task uses the altitude tolerance (5 m inside it).
     err = ep.final["residuals"]["cruise_altitude_error_m"]
-    assert abs(err) <= 1000.0
+    assert abs(err) <= EnvConfig().cruise_altitude_tol_m
     assert abs(err - cruise_70.cruise_altitude_error_m) < 5.0
     assert ep.fpa_rad.min() < -0.01  # it did dive below before reaching the cruise point
     # The NLP's terminal state, scored by the env's own definitions (22b): the altitude error
     # the NLP reports, inside the tolerance, and success.
-    final = tuple(np.array([x]) for x in (0.0, *cruise_70.states[-1]))
-    scored = score_terminal(
-        final,
-        np.array([-1.0]),
-        np.array([REASON_CODE["cruise"]]),
-        EnvConfig(task="cruise"),
-        np.array([9000.0]),
-        np.array([np.nan]),
-    )
+    scored = _score_cruise_end(cruise_70)
     assert scored["cruise_altitude_error_m"][0] == pytest.approx(
         cruise_70.cruise_altitude_error_m, abs=0.1
     )
@@ -185,15 +190,7 @@ def test_strict_cruise_condition_option_is_the_papers_problem(cruise_70):
     strict = solve_exact(*CRUISE_70, options=SolverOptions(cruise_altitude_tol_m=0.0))
     assert strict.success, strict.message
     assert abs(strict.cruise_altitude_error_m) < 1e-3
-    final = tuple(np.array([x]) for x in (0.0, *strict.states[-1]))
-    scored = score_terminal(
-        final,
-        np.array([-1.0]),
-        np.array([REASON_CODE["cruise"]]),
-        EnvConfig(task="cruise"),
-        np.array([9000.0]),
-        np.array([np.nan]),
-    )
+    scored = _score_cruise_end(strict)
     assert abs(scored["cruise_condition_residual"][0]) < 1e-6
     assert cruise_70.velocity_loss_mps < strict.velocity_loss_mps
     assert abs(solve_indirect(strict, Model()).velocity_loss_mps - strict.velocity_loss_mps) < 0.2
