@@ -169,6 +169,7 @@ class AeroassistEnv(gym.Env):
         self._reasons = event_reasons(self.config)
         self._n_events = len(self._reasons)
         self._state = (0.0, 0.0, 0.0, 0.0)
+        self._events: tuple = ()
         self._time_s = 0.0
         self._entry_velocity = 0.0
         self._exit_altitude = math.nan
@@ -211,6 +212,7 @@ class AeroassistEnv(gym.Env):
         self._exit_altitude = hf
         self._target = 70e3
         self._target = self._target_altitude(v, 8)
+        self._events = event_values(self._state, self.config, hf, self.truth_model)
         self._done = False
         self._max_abs_eta = 0.0
         self._history = [(0.0, h, math.nan)]
@@ -227,7 +229,7 @@ class AeroassistEnv(gym.Env):
         self._max_abs_eta = max(self._max_abs_eta, abs(eta))
         v_before = self._state[1]
         state = self._state
-        ev_prev = event_values(state, cfg, self._exit_altitude, model)
+        ev_prev = self._events  # the event values of the current state, kept from last step
         reason = ""
         for _ in range(cfg.rk4_substeps):
             new = rk4_step(state, eta, self._dt, model, math)
@@ -245,6 +247,7 @@ class AeroassistEnv(gym.Env):
             state, ev_prev = new, ev_new
             self._time_s += self._dt
         self._state = state
+        self._events = ev_prev
         terminated = reason != ""
         truncated = not terminated and self._time_s >= cfg.max_time_s - 1e-9
         if truncated:
@@ -513,6 +516,8 @@ class AeroassistVectorEnv(VectorEnv):
         # Step limit as gym.make's TimeLimit would apply it (make_vec passes the spec's value).
         self.max_episode_steps = max_episode_steps
         self._steps = np.zeros(num_envs, dtype=int)
+        # Event values of the current states, carried from step to step (not recomputed).
+        self._events = tuple(np.zeros(num_envs) for _ in self._reason_codes)
 
     def _target_altitude(self, v: np.ndarray, mask: np.ndarray, iterations: int) -> None:
         if self.task == "pullup":
@@ -533,6 +538,15 @@ class AeroassistVectorEnv(VectorEnv):
         self._steps[mask] = 0
         self._target[mask] = 70e3
         self._target_altitude(self._state[1], mask, 8)
+        idx = np.flatnonzero(mask)
+        fresh = event_values(
+            tuple(x[idx] for x in self._state),
+            self.config,
+            self._exit_altitude[idx],
+            self.truth_model.take(idx),
+        )
+        for arr, val in zip(self._events, fresh, strict=True):
+            arr[idx] = val
 
     def _obs(self) -> np.ndarray:
         _, v, g, h = self._state
@@ -572,7 +586,7 @@ class AeroassistVectorEnv(VectorEnv):
         running = ~resetting
         reason = np.zeros(n, dtype=int)
         state = self._state
-        ev_prev = event_values(state, cfg, self._exit_altitude, model)
+        ev_prev = self._events
         for _ in range(cfg.rk4_substeps):
             active = running & (reason == 0)
             if not active.any():
@@ -616,6 +630,7 @@ class AeroassistVectorEnv(VectorEnv):
             state = tuple(np.where(stepped, b, s) for b, s in zip(best_state, state, strict=True))
             ev_prev = tuple(np.where(stepped, e, p) for e, p in zip(ev_new, ev_prev, strict=True))
         self._state = state
+        self._events = tuple(np.array(e, dtype=float) for e in ev_prev)  # writable copies
         terminated = reason != 0
         self._steps += running
         out_of_time = self._time_s >= cfg.max_time_s - 1e-9
