@@ -22,21 +22,9 @@ import numpy as np
 
 from aeroassist_env.params import Model
 
-__all__ = ["State", "eom", "rk4_step", "namespace_of", "locate_crossing", "STATE_NAMES"]
+__all__ = ["State", "eom", "rk4_step", "locate_crossing"]
 
 State = tuple[Any, Any, Any, Any]
-STATE_NAMES = ("range_m", "velocity_mps", "fpa_rad", "altitude_m")
-
-
-def namespace_of(x: Any) -> ModuleType:
-    """The math namespace for ``x``: ``math`` for floats, ``numpy`` for arrays, else ``casadi``."""
-    if isinstance(x, (float, int)):  # noqa: UP038 (a tuple is faster)
-        return math
-    if isinstance(x, (np.ndarray, np.generic)):  # noqa: UP038
-        return np
-    import casadi
-
-    return casadi
 
 
 def eom(state: State, eta: Any, model: Model, xp: ModuleType = math) -> State:
