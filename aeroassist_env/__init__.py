@@ -1,15 +1,15 @@
 """aeroassist_env: Gymnasium environments for planar aeroassisted-maneuver guidance.
 
-Importing the package registers ``AeroassistPullUp-v0`` and ``AeroassistCruise-v0`` (scalar
-entry points and native vector entry points)::
+Importing the package registers ``AeroassistPullUp-v0``, ``AeroassistCruise-v1`` (the cruise
+as a hand-off task, the default) and ``AeroassistCruise-v0`` (the earlier cruise stopping rule,
+kept for reproducibility), each with a scalar and a native vector entry point.  ``ENV_ID``
+maps each task to its current id; it is the one definition every layer imports::
 
     import gymnasium as gym
     env = gym.make("aeroassist_env:AeroassistPullUp-v0")
     venv = gym.make_vec("aeroassist_env:AeroassistPullUp-v0", num_envs=64,
                         vectorization_mode="vector_entry_point")
 """
-
-from gymnasium.envs.registration import register, registry
 
 from aeroassist_env.dynamics import eom, locate_crossing, rk4_step
 from aeroassist_env.env import (
@@ -43,20 +43,11 @@ from aeroassist_env.tasks import (
 
 __version__ = "0.1.0"
 
-ENV_IDS = ("AeroassistPullUp-v0", "AeroassistCruise-v0")
-MAX_EPISODE_STEPS = 1200
-
-for _id, _cls in zip(ENV_IDS, ("AeroassistPullUp", "AeroassistCruise"), strict=True):
-    if _id not in registry:
-        register(
-            id=_id,
-            entry_point=f"aeroassist_env.env:{_cls}Env",
-            vector_entry_point=f"aeroassist_env.env:{_cls}VectorEnv",
-            max_episode_steps=MAX_EPISODE_STEPS,
-        )
+from aeroassist_env.registration import ENV_ID, ENV_IDS, MAX_EPISODE_STEPS  # noqa: E402
 
 __all__ = [
     "ENV_IDS",
+    "ENV_ID",
     "MAX_EPISODE_STEPS",
     "OPTION_KEYS",
     "AeroassistEnv",

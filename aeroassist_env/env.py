@@ -41,10 +41,6 @@ __all__ = [
 ]
 
 OPTION_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad", "exit_altitude_m")
-_EVENT_REASONS = {
-    "pullup": ("exit", "crash", "skip-out"),
-    "cruise": ("cruise", "crash", "skip-out"),
-}
 # Warm-started Newton steps for the cruise target in the observation: the speed changes by a few
 # m/s per step and ln(rho) is linear in h (exponential model), so one step is converged.
 _TARGET_ITERATIONS = 1
@@ -168,6 +164,7 @@ class AeroassistEnv(gym.Env):
         self._dt = self.config.control_dt_s / self.config.rk4_substeps
         self._reasons = event_reasons(self.config)
         self._n_events = len(self._reasons)
+        self._handoff = self.task == "cruise" and self.config.cruise_stop == "handoff"
         self._state = (0.0, 0.0, 0.0, 0.0)
         self._events: tuple = ()
         self._time_s = 0.0
@@ -231,7 +228,10 @@ class AeroassistEnv(gym.Env):
         state = self._state
         ev_prev = self._events  # the event values of the current state, kept from last step
         reason = ""
-        for _ in range(cfg.rk4_substeps):
+        if self._handoff and ev_prev[0] >= 0.0:
+            # Entered (reset) inside the hand-off set: nothing to guide, hand off at once.
+            reason = "cruise"
+        for _ in range(0 if reason else cfg.rk4_substeps):
             new = rk4_step(state, eta, self._dt, model, math)
             if not all(math.isfinite(x) for x in new):
                 reason = "crash"  # integration broke down (e.g. V -> 0): not a flyable state
@@ -289,7 +289,7 @@ class AeroassistEnv(gym.Env):
             np.array([self._exit_altitude]),
         )
         residuals = {
-            k: float(v[0])
+            k: (v[0] if v.dtype == object else float(v[0]))
             for k, v in scored.items()
             if k not in ("velocity_loss_mps", "success", "penalty_mps")
         }
@@ -505,6 +505,7 @@ class AeroassistVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._dt = self.config.control_dt_s / self.config.rk4_substeps
         self._reason_codes = [REASON_CODE[r] for r in event_reasons(self.config)]
+        self._handoff = self.task == "cruise" and self.config.cruise_stop == "handoff"
         z = np.zeros(num_envs)
         self._state = (z.copy(), z.copy(), z.copy(), z.copy())
         self._time_s = z.copy()
@@ -587,6 +588,9 @@ class AeroassistVectorEnv(VectorEnv):
         reason = np.zeros(n, dtype=int)
         state = self._state
         ev_prev = self._events
+        if self._handoff:
+            # Entered (reset) inside the hand-off set: nothing to guide, hand off at once.
+            reason[running & (ev_prev[0] >= 0.0)] = REASON_CODE["cruise"]
         for _ in range(cfg.rk4_substeps):
             active = running & (reason == 0)
             if not active.any():
@@ -680,7 +684,10 @@ class AeroassistVectorEnv(VectorEnv):
         penalty = full(scored.pop("penalty_mps"), 0.0, float)
         info["penalty_mps"] = penalty
         info["max_abs_eta"] = full(self._max_abs_eta[idx], np.nan, float)
-        residuals = {k: full(v, np.nan, float) for k, v in scored.items()}
+        residuals = {
+            k: full(v, None, object) if v.dtype == object else full(v, np.nan, float)
+            for k, v in scored.items()
+        }
         residuals.update({f"_{k}": done.copy() for k in scored})
         info["residuals"] = residuals
         for key in ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "penalty_mps"):

@@ -15,20 +15,33 @@ Two maneuvers from the paper:
   altitude error is h minus the cruise altitude implied by the current speed
   (:func:`cruise_altitude_m`, truth model).  Stopping rule (``EnvConfig.cruise_stop``):
 
-  - ``"apex"`` (default): the episode ends at the first crossing of gamma = 0 (22a), in either
-    direction, where ``|altitude error| <= cruise_altitude_tol_m`` (success); otherwise at the
-    first *downward* crossing, the top of a climb (failure, scored), or when the vehicle
-    climbs ``cruise_overshoot_m`` (1 km) above the cruise altitude (it overshot without
-    levelling off; failure, scored).  An upward crossing
-    outside the band (the bottom of a dive below the cruise altitude) does not end it.
+  - ``"handoff"`` (default, ``AeroassistCruise-v1``): guidance until the state can be handed
+    off to an altitude-hold / max-L/D cruise controller.  The hand-off set is
+    ``|h - h_cr(V)| <= cruise_altitude_tol_m`` (500 m) and ``|gamma| <= cruise_fpa_tol_rad``
+    (2e-3 rad).  The episode ends, successfully, at the first instant the state enters it (the
+    entry is located inside the control step; ``handoff_boundary`` tells which boundary was
+    crossed last: ``"altitude"`` or ``"fpa"``).  Why these tolerances: 2e-3 rad is about 1.5x
+    the order-epsilon flight-path angle 4 A1 eps / A2 = 1.3e-3 rad on which the paper's laws
+    settle (they approach gamma = 0 only to that order), and 500 m covers the offset between
+    the laws' approximate cruise condition (23) and the exact (22b), 0.2-0.4 km on the paper's
+    cases.  Misses, scored by the distance from the set in the two normalized coordinates
+    (:func:`handoff_distance`): ``"apex"``, the top of a climb (gamma = 0 crossed downward)
+    outside the set, the vehicle turned back down without reaching it; ``"overshoot"``,
+    climbing through ``cruise_overshoot_m`` above the cruise altitude; plus crash, skip-out
+    and timeout.  The bottom of a dive (gamma = 0 crossed upward, 1.3-4.1 km below the
+    cruise altitude on the paper's entries) ends nothing.
+  - ``"apex"`` (``AeroassistCruise-v0``): the episode ends at the first crossing of gamma = 0
+    (22a), in either direction, where ``|altitude error| <= cruise_altitude_tol_m`` (250 m in
+    v0; success); otherwise at the first *downward* crossing, the top of a climb (failure,
+    scored), or when the vehicle climbs ``cruise_overshoot_m`` (1 km) above the cruise
+    altitude (failure, scored).  Every end is reported as reason ``"cruise"``.  The paper's
+    laws never null gamma (they settle on the order-epsilon glide above), so under this rule
+    they miss and are scored where that glide crosses the overshoot surface: the comparison
+    measured the stopping rule, not guidance, which is why v1 exists.
   - ``"first-upward"``: the episode ends at the first upward crossing of gamma = 0 and is
-    scored there (success if within tolerance).
-
-  Why ``"apex"`` is the default: from the paper's Table 2 entries the bottom of the dive lies
-  1.3-4.1 km below the cruise altitude *even with eta = eta_max held from entry*, and the
-  exact optimum of the paper's problem (7b-c) dives, climbs back and meets gamma = 0 from above
-  at the cruise altitude.  Under ``"first-upward"`` no policy, the optimum included, can meet
-  the cruise condition on any paper case (``tests/test_env.py`` checks this).
+    scored there (success if within tolerance).  From the paper's Table 2 entries the bottom
+    of the dive lies 1.3-4.1 km below the cruise altitude *even with eta = eta_max held from
+    entry*, so no policy, the optimum included, can succeed (``tests/test_env.py``).
 
 Failures common to both: crash (the altitude floor), skip-out (leaving the sensible atmosphere
 at the skip-out altitude without meeting the task), timeout (a truncation, not a termination).
@@ -58,15 +71,29 @@ __all__ = [
     "event_reasons",
     "event_accepted",
     "CRUISE_STOPS",
+    "CRUISE_V0_KWARGS",
+    "HANDOFF_BOUNDARIES",
+    "TASK_END_REASONS",
+    "handoff_distance",
+    "handoff_margin",
     "score_terminal",
     "validate_entry",
 ]
 
 TASKS = ("pullup", "cruise")
-CRUISE_STOPS = ("apex", "first-upward")
-# Termination reasons; index 0 means "still flying".
-REASONS = ("", "exit", "cruise", "crash", "skip-out", "timeout")
+CRUISE_STOPS = ("handoff", "apex", "first-upward")
+# Termination reasons; index 0 means "still flying".  "apex" and "overshoot" are the v1
+# ("handoff") cruise misses; v0 ("apex", "first-upward") ends every cruise episode as "cruise".
+REASONS = ("", "exit", "cruise", "crash", "skip-out", "timeout", "apex", "overshoot")
 REASON_CODE = {name: i for i, name in enumerate(REASONS)}
+# Reasons that end an episode by the task's own rule (success or a scored miss), not a failure.
+TASK_END_REASONS = ("exit", "cruise", "apex", "overshoot")
+# Which boundary of the hand-off set the state crossed on entering it (``handoff_boundary``).
+HANDOFF_BOUNDARIES = ("altitude", "fpa", "none")
+HANDOFF_DISTANCE_CAP = 20.0  # normalized units (10 km of altitude at the default 500 m)
+
+# AeroassistCruise-v0's settings (the env id's registered kwargs; v1 uses EnvConfig's defaults).
+CRUISE_V0_KWARGS = {"cruise_stop": "apex", "cruise_altitude_tol_m": 250.0}
 
 MAX_ENTRY_VELOCITY_MPS = 15000.0
 MAX_ALTITUDE_M = 200e3
@@ -149,19 +176,29 @@ class EnvConfig:
     failure_penalty_mps : float
         Penalty for crash, skip-out and timeout, in m/s of velocity (default 2000 m/s).
     cruise_altitude_tol_m : float
-        Cruise success tolerance on the altitude error (default 250 m).  The cruise loss is
-        sensitive to the final altitude (about 29 m/s per km on the paper's cases, the optimum
-        sitting at the low edge of the band), so the band must be narrow next to 1 km: 250 m
-        is worth at most ~7.5 m/s (2 %) of slack and still leaves room for closed-loop capture.
+        Cruise success tolerance on the altitude error |h - h_cr(V)| (default 500 m, the
+        ``"handoff"`` set's altitude half-width: it covers the 0.2-0.4 km offset between the
+        laws' approximate cruise condition (23) and the exact (22b)).  v0 (``"apex"``) uses
+        250 m: there the loss moves ~29 m/s per km of final altitude and the optimum rides the
+        low edge of the band.
+    cruise_fpa_tol_rad : float
+        ``"handoff"`` only: the hand-off set's flight-path-angle half-width (default 2e-3 rad,
+        about 1.5x the laws' order-epsilon terminal angle 4 A1 eps / A2 = 1.3e-3 rad).
+    cruise_miss_penalty_mps : float
+        ``"handoff"`` only: terminal penalty per unit of distance from the hand-off set in the
+        normalized coordinates (|err| / tol_h, |gamma| / tol_g), :func:`handoff_distance`
+        (default 100 m/s, i.e. 200 m/s per km of altitude outside a 500 m band).  Applied to
+        every miss (apex, overshoot, crash, skip-out, timeout); a success carries none.
     cruise_penalty_mps_per_km : float
-        Cruise terminal penalty per km of |altitude error| when the cruise condition is missed
+        v0 rules only: penalty per km of |altitude error| when the cruise condition is missed
         (default 200 m/s per km; none within the tolerance).
     cruise_stop : str
-        Cruise stopping rule, ``"apex"`` (default) or ``"first-upward"`` (module docstring).
+        Cruise stopping rule: ``"handoff"`` (default, v1), ``"apex"`` (v0) or
+        ``"first-upward"`` (module docstring).
     cruise_overshoot_m : float
-        ``"apex"`` rule: climbing this far above the cruise altitude ends the episode as a miss
-        (default 1 km, 4x the tolerance: the cruise was lost; a law creeping up at a small
-        positive gamma would otherwise fly on to the time limit).
+        ``"handoff"`` and ``"apex"``: climbing this far above the cruise altitude ends the
+        episode as a miss (default 1 km: the vehicle flew through or past the cruise altitude
+        without levelling off; it would otherwise fly on to the time limit).
     exit_altitude_m : float or None
         Pull-up exit altitude h_f; ``None`` means h_f = entry altitude (the paper's choice).
     envelope : EntryEnvelope or None
@@ -178,9 +215,11 @@ class EnvConfig:
     max_time_s: float = 1000.0
     reward_scale_mps: float = 100.0
     failure_penalty_mps: float = 2000.0
-    cruise_altitude_tol_m: float = 250.0
+    cruise_altitude_tol_m: float = 500.0
+    cruise_fpa_tol_rad: float = 2.0e-3
+    cruise_miss_penalty_mps: float = 100.0
     cruise_penalty_mps_per_km: float = 200.0
-    cruise_stop: str = "apex"
+    cruise_stop: str = "handoff"
     cruise_overshoot_m: float = 1000.0
     exit_altitude_m: float | None = None
     envelope: EntryEnvelope | None = None
@@ -199,12 +238,18 @@ class EnvConfig:
         _check_range("reward_scale_mps", self.reward_scale_mps, 1e-6, 1e6)
         _check_range("failure_penalty_mps", self.failure_penalty_mps, 0.0, 1e6)
         _check_range("cruise_altitude_tol_m", self.cruise_altitude_tol_m, 0.0, 1e5)
+        _check_range("cruise_fpa_tol_rad", self.cruise_fpa_tol_rad, 1e-6, 0.5)
+        _check_range("cruise_miss_penalty_mps", self.cruise_miss_penalty_mps, 0.0, 1e6)
         _check_range("cruise_penalty_mps_per_km", self.cruise_penalty_mps_per_km, 0.0, 1e6)
-        _check_range("cruise_overshoot_m", self.cruise_overshoot_m, self.cruise_altitude_tol_m, 1e5)
         if self.cruise_stop not in CRUISE_STOPS:
             raise ValueError(
                 f"EnvConfig.cruise_stop must be one of {CRUISE_STOPS}, got {self.cruise_stop!r}"
             )
+        if self.cruise_stop == "handoff" and not self.cruise_altitude_tol_m > 0.0:
+            raise ValueError(
+                "EnvConfig.cruise_altitude_tol_m must be > 0 for cruise_stop='handoff'"
+            )
+        _check_range("cruise_overshoot_m", self.cruise_overshoot_m, self.cruise_altitude_tol_m, 1e5)
         if self.exit_altitude_m is not None:
             _check_exit_altitude(self.exit_altitude_m, self)
 
@@ -326,6 +371,8 @@ def event_reasons(cfg: EnvConfig) -> tuple[str, ...]:
     """Termination reason of each entry of :func:`event_values`."""
     if cfg.task == "pullup":
         return ("exit", "crash", "skip-out")
+    if cfg.cruise_stop == "handoff":
+        return ("cruise", "apex", "overshoot", "crash", "skip-out")
     if cfg.cruise_stop == "apex":
         return ("cruise", "cruise", "cruise", "crash", "skip-out")
     return ("cruise", "crash", "skip-out")
@@ -336,10 +383,12 @@ def event_values(
 ) -> tuple[Any, ...]:
     """Event functions: an event occurs when one crosses 0 upward (see :func:`event_reasons`).
 
-    Pull-up: ``h - h_f`` (climbing through the exit altitude).  Cruise, ``"first-upward"``:
-    ``gamma`` (upward crossing of gamma = 0, constraint 22a).  Cruise, ``"apex"``: ``gamma``
-    (kept only within the tolerance, :func:`event_accepted`), ``-gamma`` (the top of a climb)
-    and ``err - overshoot`` with ``err = h - h_cruise(V)`` (climbing through
+    Pull-up: ``h - h_f`` (climbing through the exit altitude).  Cruise, ``"handoff"``: the
+    hand-off margin (:func:`handoff_margin`, >= 0 inside the set), ``-gamma`` (the top of a
+    climb) and the overshoot value below.  Cruise, ``"first-upward"``: ``gamma`` (upward
+    crossing of gamma = 0, constraint 22a).  Cruise, ``"apex"``: ``gamma`` (kept only within
+    the tolerance, :func:`event_accepted`), ``-gamma`` (the top of a climb) and
+    ``err - overshoot`` with ``err = h - h_cruise(V)`` (climbing through
     ``cruise_overshoot_m`` above the cruise altitude: it overshot without levelling off).  Then
     crash ``floor - h`` and skip-out ``h - h_skip``.  Floats or numpy arrays.
     """
@@ -347,10 +396,55 @@ def event_values(
     crash, skip = cfg.floor_altitude_m - h, h - cfg.skip_altitude_m
     if cfg.task == "pullup":
         return h - exit_altitude_m, crash, skip
-    if cfg.cruise_stop == "apex":
-        truth = cfg.truth_model if truth is None else truth
-        return gamma, -gamma, _overshoot_value(v, gamma, h, cfg, truth), crash, skip
-    return gamma, crash, skip
+    if cfg.cruise_stop == "first-upward":
+        return gamma, crash, skip
+    truth = cfg.truth_model if truth is None else truth
+    over = _overshoot_value(v, gamma, h, cfg, truth)
+    if cfg.cruise_stop == "handoff":
+        return handoff_margin(v, gamma, h, cfg, truth), -gamma, over, crash, skip
+    return gamma, -gamma, over, crash, skip
+
+
+def handoff_margin(v: Any, gamma: Any, h: Any, cfg: EnvConfig, truth: Model) -> Any:
+    """min(1 - |err| / tol_h, 1 - |gamma| / tol_g): >= 0 exactly on the hand-off set.
+
+    ``err = h - h_cr(V)`` (truth model).  The cruise altitude, a Newton solve, is computed only
+    where |gamma| <= tol_g; elsewhere the value is ``1 - |gamma| / tol_g`` (< 0), which has the
+    same sign as the full margin, so the first entry into the set (a sign change) is located
+    at the same instant.  Floats or numpy arrays.
+    """
+    tol_h, tol_g = cfg.cruise_altitude_tol_m, cfg.cruise_fpa_tol_rad
+    if isinstance(v, float):
+        m_g = 1.0 - abs(gamma) / tol_g
+        if m_g < 0.0:
+            return m_g
+        err = h - cruise_altitude_m(v, truth, math, guess_m=h, iterations=3)
+        if not math.isfinite(err):
+            return -1.0
+        return min(1.0 - abs(err) / tol_h, m_g)
+    val = 1.0 - np.abs(np.asarray(gamma, dtype=float)) / tol_g
+    near = np.flatnonzero(val >= 0.0)
+    if near.size:
+        sub = truth.take(near) if truth.batch_size is not None else truth
+        err = h[near] - cruise_altitude_m(v[near], sub, np, guess_m=h[near], iterations=3)
+        val[near] = np.where(
+            np.isfinite(err), np.minimum(1.0 - np.abs(err) / tol_h, val[near]), -1.0
+        )
+    return val
+
+
+def handoff_distance(err_m: Any, gamma_rad: Any, cfg: EnvConfig) -> Any:
+    """Distance from the hand-off set in the normalized coordinates (|err|/tol_h, |gamma|/tol_g):
+    ``hypot(max(0, |err|/tol_h - 1), max(0, |gamma|/tol_g - 1))``; 0 on the set (numpy).
+
+    Capped at :data:`HANDOFF_DISTANCE_CAP` units (a non-finite altitude error, a speed below
+    circular with no cruise altitude, counts as the cap), so that a skip-out 60 km above the
+    set is not scored as 120 units.
+    """
+    e = np.abs(np.asarray(err_m, dtype=float)) / cfg.cruise_altitude_tol_m - 1.0
+    g = np.abs(np.asarray(gamma_rad, dtype=float)) / cfg.cruise_fpa_tol_rad - 1.0
+    d = np.hypot(np.maximum(e, 0.0), np.maximum(g, 0.0))
+    return np.where(np.isfinite(d), np.minimum(d, HANDOFF_DISTANCE_CAP), HANDOFF_DISTANCE_CAP)
 
 
 _OVERSHOOT_FPA_WEIGHT_M = 1e5  # m per rad: makes gamma commensurate with an altitude error
@@ -384,12 +478,12 @@ def event_accepted(index: int, state: State, cfg: EnvConfig, truth: Model) -> np
     """Whether located event ``index`` ends the episode (numpy arrays of located states).
 
     ``"apex"`` rule: an upward gamma = 0 crossing (the bottom of a dive) ends the episode only
-    within ``cruise_altitude_tol_m`` of the cruise altitude; passing ``cruise_overshoot_m``
-    above it ends it only while climbing (gamma > 0).
+    within ``cruise_altitude_tol_m`` of the cruise altitude.  ``"apex"`` and ``"handoff"``:
+    passing ``cruise_overshoot_m`` above it ends it only while climbing (gamma > 0).
     """
     _, v, gamma, h = state
-    if cfg.task == "cruise" and cfg.cruise_stop == "apex":
-        if index == 0:
+    if cfg.task == "cruise" and cfg.cruise_stop in ("apex", "handoff"):
+        if index == 0 and cfg.cruise_stop == "apex":
             err = h - cruise_altitude_m(v, truth, np, guess_m=h)
             return np.isfinite(err) & (np.abs(err) <= cfg.cruise_altitude_tol_m)
         if index == 2:
@@ -426,7 +520,9 @@ def score_terminal(
         ``velocity_loss_mps``, ``success``, ``penalty_mps`` and the task's residuals:
         pull-up ``exit_altitude_error_m``, ``final_fpa_rad``; cruise
         ``cruise_condition_residual``, ``cruise_altitude_error_m``, ``cruise_altitude_m``,
-        ``final_eta``.
+        ``fpa_rad``, ``final_eta``, and for ``"handoff"`` also ``handoff_distance`` (0 on a
+        success) and ``handoff_boundary`` (object array of :data:`HANDOFF_BOUNDARIES`: the
+        boundary crossed on entering the set, ``"none"`` for a miss).
     """
     _, v, gamma, h = (np.asarray(x, dtype=float) for x in state)
     failed = (reason == REASON_CODE["crash"]) | (reason == REASON_CODE["skip-out"])
@@ -447,18 +543,32 @@ def score_terminal(
         err = h - h_cruise
         out["cruise_altitude_m"] = h_cruise
         out["cruise_altitude_error_m"] = err
+        out["fpa_rad"] = gamma
         out["final_eta"] = np.asarray(eta, dtype=float)
-        reached = reason == REASON_CODE["cruise"]
-        # Both cruise conditions: gamma = 0 (22a; the located crossing) and (22b) within the
-        # tolerance.  Climbing out of the band (gamma > 0) is a miss even at |err| = tol.
-        level = np.abs(gamma) <= 1e-6
-        success = reached & level & (np.abs(err) <= cfg.cruise_altitude_tol_m)
-        err_km = np.where(np.isfinite(err), np.abs(err) / 1000.0, 10.0)
-        # Penalize misses only: inside the tolerance the objective is the velocity loss alone,
-        # the same problem the exact solver solves (controllers.exact), so rewards and the
-        # optimality gap agree on what is optimal.
-        miss = reached & ~success
-        penalty = penalty + np.where(miss, cfg.cruise_penalty_mps_per_km * err_km, 0.0)
+        if cfg.cruise_stop == "handoff":
+            success = reason == REASON_CODE["cruise"]
+            dist = np.where(success, 0.0, handoff_distance(err, gamma, cfg))
+            out["handoff_distance"] = dist
+            # The boundary crossed last is the one whose margin is the smaller at entry.
+            alt_margin = 1.0 - np.abs(err) / cfg.cruise_altitude_tol_m
+            fpa_margin = 1.0 - np.abs(gamma) / cfg.cruise_fpa_tol_rad
+            boundary = np.where(alt_margin <= fpa_margin, "altitude", "fpa").astype(object)
+            boundary[~success] = "none"
+            out["handoff_boundary"] = boundary
+            # Every miss is scored by its distance from the set, so misses that end in
+            # different places score differently (and the penalty shapes learning).
+            penalty = penalty + cfg.cruise_miss_penalty_mps * dist
+        else:
+            reached = reason == REASON_CODE["cruise"]
+            # Both cruise conditions: gamma = 0 (22a; the located crossing) and (22b) within
+            # the tolerance.  Climbing out of the band (gamma > 0) is a miss even at |err| = tol.
+            level = np.abs(gamma) <= 1e-6
+            success = reached & level & (np.abs(err) <= cfg.cruise_altitude_tol_m)
+            err_km = np.where(np.isfinite(err), np.abs(err) / 1000.0, 10.0)
+            # Penalize misses only: inside the tolerance the objective is the velocity loss
+            # alone, the same problem the exact solver solves (controllers.exact).
+            miss = reached & ~success
+            penalty = penalty + np.where(miss, cfg.cruise_penalty_mps_per_km * err_km, 0.0)
     out["success"] = success
     out["penalty_mps"] = penalty
     return out

@@ -25,9 +25,10 @@ import numpy as np  # noqa: E402
 import aeroassist_env  # noqa: E402, F401
 from aeroassist_env.observation import encode_observation  # noqa: E402
 from aeroassist_env.params import Model  # noqa: E402
+from aeroassist_env.registration import ENV_ID  # noqa: E402
+from aeroassist_env.rollout import run_episode  # noqa: E402
 from aeroassist_env.tasks import cruise_altitude_m  # noqa: E402
 from controllers import first_order, zero_order  # noqa: E402
-from eval.runner import ENV_ID, run_episode  # noqa: E402
 
 CASES = {
     "pullup": {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02},

@@ -14,18 +14,10 @@ import time
 
 import gymnasium as gym
 
-import aeroassist_env  # noqa: F401
+from aeroassist_env.registration import ENV_ID
 
-PEERS_SINGLE = [
-    "Pendulum-v1",
-    "aeroassist_env:AeroassistPullUp-v0",
-    "aeroassist_env:AeroassistCruise-v0",
-]
-PEERS_VECTOR = [
-    "CartPole-v1",
-    "aeroassist_env:AeroassistPullUp-v0",
-    "aeroassist_env:AeroassistCruise-v0",
-]
+PEERS_SINGLE = ["Pendulum-v1", ENV_ID["pullup"], ENV_ID["cruise"]]
+PEERS_VECTOR = ["CartPole-v1", ENV_ID["pullup"], ENV_ID["cruise"]]
 
 
 def single_steps_per_s(env_id: str, steps: int, seed: int = 0) -> float:

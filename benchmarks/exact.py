@@ -33,9 +33,10 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 from aeroassist_env.params import Model  # noqa: E402
+from aeroassist_env.registration import ENV_ID  # noqa: E402
+from aeroassist_env.rollout import run_episode  # noqa: E402
 from controllers.exact import make_policy, solve_exact  # noqa: E402
 from controllers.indirect import solve_indirect  # noqa: E402
-from eval.runner import ENV_ID, run_episode  # noqa: E402
 
 CASES = [("pullup", h, 8200.0, -0.02) for h in (100e3, 90e3, 80e3, 70e3)] + [
     ("cruise", h, 9000.0, g)

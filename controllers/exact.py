@@ -50,7 +50,6 @@ the cruise point (``SolverOptions.cruise_first_crossing``, the env's ``cruise_st
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 import warnings
@@ -75,6 +74,9 @@ __all__ = [
     "solve_exact",
     "simple_guess",
     "zero_order_guess",
+    "law_guess",
+    "constant_eta_cruise_guess",
+    "cruise_starts",
     "ExactPolicy",
     "RecedingHorizonExactPolicy",
     "make_policy",
@@ -119,6 +121,10 @@ class SolverOptions:
         config's ``cruise_altitude_tol_m`` less a 5 m margin, i.e. the optimum of the env's
         task, which an open-loop replay (within ~1 m of the NLP) still meets.  ``0.0``: the
         paper's problem (7c), the exact cruise condition.
+    cruise_fpa_tol_rad : float or None
+        Cruise only: the final flight-path angle may lie within +-this value (the hand-off
+        set's width).  ``None`` (default): the config's ``cruise_fpa_tol_rad`` less a 1 %
+        margin when its ``cruise_stop`` is ``"handoff"``, else 0 (gamma_f = 0, 22a).
     """
 
     max_iter: int = 300
@@ -128,6 +134,7 @@ class SolverOptions:
     max_duration_s: float = 1500.0
     cruise_first_crossing: bool = False
     cruise_altitude_tol_m: float | None = None
+    cruise_fpa_tol_rad: float | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
@@ -214,7 +221,9 @@ class ExactSolution:
         Multipliers of the terminal constraints (scaled problem).
     guess_source : str
         Which initial guess the NLP started from ("zero-order", "constant eta=...",
-        "altitude-hold", "previous", ...).
+        "altitude-hold", "previous", ...); after a multi-start, the start that won.
+    starts : tuple of (source, success, velocity_loss_mps)
+        Every start of a multi-start solve (empty for a single start).
     """
 
     task: str
@@ -237,6 +246,7 @@ class ExactSolution:
     terminal_multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0))
     guess_source: str = ""
     cruise_altitude_error_m: float = math.nan
+    starts: tuple[tuple[str, bool, float], ...] = ()
 
     @property
     def max_abs_eta(self) -> float:
@@ -300,6 +310,7 @@ def scaled_rhs_function(model: Model) -> casadi.Function:
 
 
 CRUISE_TOL_MARGIN_M = 5.0  # the NLP stays this far inside the env's cruise altitude tolerance
+CRUISE_FPA_MARGIN = 0.01  # ... and this fraction inside its flight-path-angle tolerance
 
 
 @lru_cache(maxsize=16)
@@ -454,6 +465,53 @@ def _cruise_pd_guess(
     return Guess(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], "altitude-hold")
 
 
+def law_guess(
+    law: str,
+    task: str,
+    entry: tuple[float, float, float],
+    exit_altitude_m: float,
+    model: Model,
+    cfg: EnvConfig,
+) -> Guess | None:
+    """Closed-loop trajectory of the paper's ``law`` (``"zero"`` or ``"first"``) in the env on
+    ``model``, or None when its episode does not meet the task (a cruise miss, a crash).
+
+    Exceptions from the law propagate: a broken law must fail loudly, not silently change the
+    optimizer's starting point.
+    """
+    import gymnasium as gym
+
+    from aeroassist_env.registration import ENV_ID
+    from aeroassist_env.rollout import run_episode
+    from controllers import first_order, zero_order
+
+    module = {"zero": zero_order, "first": first_order}[law]
+    env_cfg = replace(
+        cfg,
+        task=task,
+        truth=None,
+        nominal=model,
+        exit_altitude_m=exit_altitude_m if task == "pullup" else None,
+    )
+    env = gym.make(ENV_ID[task], config=env_cfg)
+    try:
+        policy = module.make_policy(task, env)
+        options = {
+            "entry_altitude_m": entry[0],
+            "entry_velocity_mps": entry[1],
+            "entry_fpa_rad": entry[2],
+        }
+        ep = run_episode(policy, task, options, env=env)
+    finally:
+        env.close()
+    if ep.final.get("reason") not in ("exit", "cruise") or len(ep.time_s) < 3:
+        return None
+    if task == "cruise" and not ep.final.get("success", False):
+        return None  # ended away from the cruise altitude: the NLP needs a guess that reaches it
+    source = {"zero": "zero-order", "first": "first-order"}[law]
+    return Guess(ep.time_s, ep.velocity_mps, ep.fpa_rad, ep.altitude_m, ep.eta, source)
+
+
 def zero_order_guess(
     task: str,
     entry: tuple[float, float, float],
@@ -461,39 +519,52 @@ def zero_order_guess(
     model: Model,
     cfg: EnvConfig,
 ) -> Guess | None:
-    """Closed-loop zero-order-law trajectory (``controllers.zero_order``), or None when that module
-    is not importable or its episode does not meet the task."""
-    try:
-        zero_order = importlib.import_module("controllers.zero_order")
-        from eval.runner import ENV_ID, run_episode
-    except ImportError:
-        return None
-    import gymnasium as gym
+    """:func:`law_guess` of the zero-order law (the default warm start)."""
+    return law_guess("zero", task, entry, exit_altitude_m, model, cfg)
 
-    try:
-        env_cfg = replace(
-            cfg,
-            task=task,
-            truth=None,
-            nominal=model,
-            exit_altitude_m=exit_altitude_m if task == "pullup" else None,
-        )
-        env = gym.make(ENV_ID[task], config=env_cfg)
-        policy = zero_order.make_policy(task, env)
-        options = {
-            "entry_altitude_m": entry[0],
-            "entry_velocity_mps": entry[1],
-            "entry_fpa_rad": entry[2],
-        }
-        ep = run_episode(policy, task, options, env=env)
-        env.close()
-    except Exception:  # a broken peer module must not break the exact solver
+
+CRUISE_CONSTANT_ETAS = (0.5, 1.0, 2.0)
+
+
+def constant_eta_cruise_guess(
+    entry: tuple[float, float, float], eta: float, model: Model, cfg: EnvConfig
+) -> Guess | None:
+    """Constant-eta cruise start: fly eta from the entry (until the top of the climb after the
+    dive, a crash or a skip-out) and keep the trajectory up to the point nearest the hand-off
+    set (in |err|/300 m, |gamma|/2e-3 rad) after the bottom of the dive; None if it never
+    climbs back."""
+    h, v, g = entry
+    state = (0.0, v, g, h)
+    rows = []
+    hc = 70e3
+    for k in range(int(min(cfg.max_time_s, 600.0)) + 1):
+        _, vk, gk, hk = state
+        hc = cruise_altitude_m(vk, model, math, guess_m=hc)
+        if not math.isfinite(hc):
+            return None
+        rows.append((float(k), vk, gk, hk, eta, hc))
+        new = rk4_step(state, eta, 1.0, model, math)
+        if not cfg.floor_altitude_m < new[3] < cfg.skip_altitude_m or (gk > 0.0 >= new[2]):
+            break
+        state = new
+    a = np.array(rows)
+    bottom = int(np.argmin(a[:, 3]))
+    merit = ((a[:, 3] - a[:, 5]) / 300.0) ** 2 + (a[:, 2] / 0.002) ** 2
+    merit[: bottom + 1] = np.inf
+    end = int(np.argmin(merit))
+    if end < 3 or not np.isfinite(merit[end]):
         return None
-    if ep.final.get("reason") not in ("exit", "cruise") or len(ep.time_s) < 3:
-        return None
-    if task == "cruise" and not ep.final.get("success", False):
-        return None  # ended below the cruise altitude: the cruise NLP needs a guess that reaches it
-    return Guess(ep.time_s, ep.velocity_mps, ep.fpa_rad, ep.altitude_m, ep.eta, "zero-order")
+    a = a[: end + 1]
+    return Guess(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], f"constant eta={eta:g}")
+
+
+def cruise_starts(entry: tuple[float, float, float], model: Model, cfg: EnvConfig) -> list[Guess]:
+    """The multi-start set of the cruise NLP: the zero- and first-order laws (when they meet
+    the task from this entry), constant-eta flights and the altitude-hold guess."""
+    starts = [law_guess(law, "cruise", entry, math.nan, model, cfg) for law in ("zero", "first")]
+    starts += [constant_eta_cruise_guess(entry, eta, model, cfg) for eta in CRUISE_CONSTANT_ETAS]
+    starts.append(_cruise_pd_guess((0.0, entry[1], entry[2], entry[0]), model, cfg))
+    return [g for g in starts if g is not None]
 
 
 # --------------------------------------------------------------------------------------------
@@ -524,6 +595,7 @@ class _Transcription:
         floor_s = op.parameter()
         skip_s = op.parameter()
         p_tol = op.parameter()  # scaled cruise altitude tolerance
+        p_gtol = op.parameter()  # scaled cruise flight-path-angle tolerance (0: gamma_f = 0)
         s_shift = None
         hstep = 1.0 / n
         f_nodes = rhs.map(n + 1)(x, u, casadi.repmat(big_t, 1, n + 1), casadi.repmat(off, 1, n + 1))
@@ -554,7 +626,11 @@ class _Transcription:
             s_shift = op.variable()
             op.subject_to(op.bounded(-p_tol, s_shift, p_tol))
             xf_shifted = casadi.vertcat(xf[0], xf[1], xf[2] - s_shift)
-            self.c_terminal = [xf[1] == 0.0, psi(xf_shifted, off) == 0.0]
+            # |gamma_f| <= tol_g (the hand-off set); tol_g = 0 is (22a), gamma_f = 0.
+            self.c_terminal = [
+                op.bounded(-p_gtol, xf[1], p_gtol),
+                psi(xf_shifted, off) == 0.0,
+            ]
             for c in self.c_terminal:
                 op.subject_to(c)
             if opts.cruise_first_crossing:
@@ -578,13 +654,19 @@ class _Transcription:
         self.op, self.x, self.xm, self.u, self.um, self.big_t = op, x, xm, u, um, big_t
         self.off, self.x0, self.p_hf, self.floor_s, self.skip_s = off, x0, p_hf, floor_s, skip_s
         self.floor_m, self.skip_m = floor_m, skip_m
-        self.p_tol, self.s_shift = p_tol, s_shift
+        self.p_tol, self.s_shift, self.p_gtol = p_tol, s_shift, p_gtol
 
     def solve(
-        self, entry: tuple[float, float, float], hf: float, guess: Guess, tol_m: float = 0.0
+        self,
+        entry: tuple[float, float, float],
+        hf: float,
+        guess: Guess,
+        tol_m: float = 0.0,
+        tol_fpa_rad: float = 0.0,
     ) -> ExactSolution:
         op, n = self.op, self.n
         op.set_value(self.p_tol, tol_m / H_SCALE_M)
+        op.set_value(self.p_gtol, tol_fpa_rad / FPA_SCALE_RAD)
         h_i, v_i, g_i = entry
         sc = Scaling(v_i, h_i)
         op.set_value(self.off, sc.offset)
@@ -634,7 +716,7 @@ class _Transcription:
         # Lagrangian J + mu^T (x_{k+1} - x_k - ...): mu_k = -lambda(tau_{k+1/2}) (per unit tau
         # the defect is already integrated over the interval, so no division is needed).
         costates = -lam.T
-        term = np.array([float(value(op.dual(c))) for c in self.c_terminal])
+        term = np.array([float(np.sum(value(op.dual(c)))) for c in self.c_terminal])
         shift_m = float(value(self.s_shift)) * H_SCALE_M if self.s_shift is not None else 0.0
         states = sc.to_physical(x.T)
         states_mid = sc.to_physical(xm.T)
@@ -648,7 +730,7 @@ class _Transcription:
             if states[-1, 1] < -1e-6:
                 problems.append("final flight-path angle negative")
         else:
-            if abs(states[-1, 1]) > 1e-5:
+            if abs(states[-1, 1]) > tol_fpa_rad + 1e-5:
                 problems.append(f"final flight-path angle {states[-1, 1]:.3g} rad")
             shifted = x[:, -1] - np.array([0.0, 0.0, shift_m / H_SCALE_M])
             resid = float(terminal_functions(self.model)(shifted, sc.offset))
@@ -747,10 +829,12 @@ def solve_exact(
         The model optimized (None: ``config.nominal``, else the default Model()).
     config : EnvConfig or None
         Supplies the altitude floor and skip-out bounds (None: defaults).
-    warm_start : Guess, ExactSolution, "auto", "simple" or None
-        Initial guess: a trajectory, a previous solution, ``"auto"`` (zero-order closed loop
-        when ``controllers.zero_order`` is importable, else :func:`simple_guess`), ``"simple"``
-        or None (same as "simple").
+    warm_start : Guess, ExactSolution, "auto", "zero-order", "simple" or None
+        Initial guess: a trajectory, a previous solution, ``"auto"`` (pull-up: the zero-order
+        closed loop, else :func:`simple_guess`; cruise: the best of every start of
+        :func:`cruise_starts`, the band makes it multi-modal), ``"zero-order"`` (one start
+        from the zero-order law, else :func:`simple_guess`: the cheap single-start solve),
+        ``"simple"`` or None (same as "simple").
     n_intervals : int
         Number of collocation intervals (default from the mesh study).
     options : SolverOptions or None
@@ -782,46 +866,79 @@ def solve_exact(
     validate_entry(cfg, entry_altitude_m, entry_velocity_mps, entry_fpa_rad, hf)
     entry = (float(entry_altitude_m), float(entry_velocity_mps), float(entry_fpa_rad))
     c0 = time.perf_counter()
+    tol_m = opts.cruise_altitude_tol_m
+    if tol_m is None:  # the env task's tolerance, 5 m inside it (see SolverOptions)
+        tol_m = max(cfg.cruise_altitude_tol_m - CRUISE_TOL_MARGIN_M, 0.0)
+    tol_g = opts.cruise_fpa_tol_rad
+    if tol_g is None:
+        handoff = cfg.cruise_stop == "handoff"
+        tol_g = cfg.cruise_fpa_tol_rad * (1.0 - CRUISE_FPA_MARGIN) if handoff else 0.0
+    tr = _transcription(
+        task, model, n_intervals, float(cfg.floor_altitude_m), float(cfg.skip_altitude_m), opts
+    )
+    if task == "cruise" and warm_start == "auto":
+        return _solve_multistart(tr, entry, hf, cruise_starts(entry, model, cfg), tol_m, tol_g, c0)
     if isinstance(warm_start, ExactSolution):
         guess = Guess.from_solution(warm_start) if warm_start.t_s.size else None
     elif isinstance(warm_start, Guess):
         guess = warm_start
-    elif warm_start == "auto":
+    elif warm_start in ("auto", "zero-order"):
         guess = zero_order_guess(task, entry, hf, model, cfg) or simple_guess(
             task, entry, hf, model, cfg
         )
     elif warm_start in ("simple", None):
         guess = simple_guess(task, entry, hf, model, cfg)
     else:
-        allowed = "a Guess, an ExactSolution, 'auto', 'simple' or None"
+        allowed = "a Guess, an ExactSolution, 'auto', 'zero-order', 'simple' or None"
         raise ValueError(f"warm_start must be {allowed}, got {warm_start!r}")
     if guess is None:
-        return _failure(
-            task,
-            "invalid_guess",
-            "no flyable initial guess (every trial trajectory crashed, skipped out or timed out): "
-            "the maneuver is probably infeasible from this entry state",
-            entry,
-            hf,
-            time.perf_counter() - c0,
-        )
-    tr = _transcription(
-        task, model, n_intervals, float(cfg.floor_altitude_m), float(cfg.skip_altitude_m), opts
-    )
-    tol_m = opts.cruise_altitude_tol_m
-    if tol_m is None:  # the env task's tolerance, 5 m inside it (see SolverOptions)
-        tol_m = max(cfg.cruise_altitude_tol_m - CRUISE_TOL_MARGIN_M, 0.0)
-    sol = tr.solve(entry, hf, guess, tol_m)
-    if not sol.success and (warm_start in ("auto", "simple", None)):
+        return _no_guess(task, entry, hf, time.perf_counter() - c0)
+    sol = tr.solve(entry, hf, guess, tol_m, tol_g)
+    if not sol.success and (warm_start in ("auto", "zero-order", "simple", None)):
         spent = sol.solve_time_s
         for extra in _fallback_guesses(task, entry, hf, model, cfg):
-            retry = tr.solve(entry, hf, extra, tol_m)
+            retry = tr.solve(entry, hf, extra, tol_m, tol_g)
             spent += retry.solve_time_s
             if retry.success:
                 return replace(
                     retry, solve_time_s=spent, message=retry.message + " (fallback guess)"
                 )
     return sol
+
+
+def _no_guess(task: str, entry: tuple, hf: float, elapsed: float) -> ExactSolution:
+    return _failure(
+        task,
+        "invalid_guess",
+        "no flyable initial guess (every trial trajectory crashed, skipped out or timed out): "
+        "the maneuver is probably infeasible from this entry state",
+        entry,
+        hf,
+        elapsed,
+    )
+
+
+def _solve_multistart(
+    tr: _Transcription,
+    entry: tuple,
+    hf: float,
+    guesses: list[Guess],
+    tol_m: float,
+    tol_g: float,
+    c0: float,
+) -> ExactSolution:
+    """Solve from every start and keep the best converged one (the cruise band makes the
+    problem multi-modal: the set is met after the climb-back on some entries, on the way up
+    from the bottom of the dive on others).  ``starts`` records every start's outcome."""
+    if not guesses:
+        return _no_guess(tr.task, entry, hf, time.perf_counter() - c0)
+    sols = [tr.solve(entry, hf, g, tol_m, tol_g) for g in guesses]
+    spent = sum(s.solve_time_s for s in sols)
+    starts = tuple((s.guess_source, bool(s.success), float(s.velocity_loss_mps)) for s in sols)
+    ok = [s for s in sols if s.success]
+    best = min(ok, key=lambda s: s.velocity_loss_mps) if ok else sols[0]
+    note = f" (best of {len(sols)} starts: {best.guess_source}; {len(ok)} converged)"
+    return replace(best, solve_time_s=spent, message=best.message + note, starts=starts)
 
 
 # --------------------------------------------------------------------------------------------

@@ -173,8 +173,8 @@ def make_policy(
         if env is None:
             import gymnasium as gym
 
-            from training.config import TASK_ENV_ID
+            from aeroassist_env.registration import ENV_ID
 
-            env = gym.make(TASK_ENV_ID[task])
+            env = gym.make(ENV_ID[task])
         base = make_zero_order(task, env)
     return PPOPolicy(folder, base_policy=base)

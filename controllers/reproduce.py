@@ -2,9 +2,9 @@
 controllers.reproduce``), beside the paper's numbers, with the sensitivity to the unstated
 atmosphere constants rho_s and 1/beta.
 
-Closed-loop runs use the env (:func:`eval.runner.run_episode`): full equations (1), RK4 with
-the control held over 1 s, terminal events located inside the step.  The nominal model (what
-the laws believe) and the truth are the same exponential atmosphere here.
+Closed-loop runs use the env (:func:`aeroassist_env.rollout.run_episode`): full equations (1),
+RK4 with the control held over 1 s, terminal events located inside the step.  The nominal model
+(what the laws believe) and the truth are the same exponential atmosphere here.
 
 Table 2 ("guidance to an optimal cruise altitude"): the paper does not say when its cruise
 runs stopped (``NOTES.md`` item 7).  The env ends at the first upward crossing of gamma = 0
@@ -24,9 +24,9 @@ import numpy as np
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.observation import encode_observation
 from aeroassist_env.params import ExponentialAtmosphere, Model
+from aeroassist_env.rollout import run_episode
 from aeroassist_env.tasks import cruise_altitude_m
 from controllers.zero_order import SWITCH_K
-from eval.runner import run_episode
 
 __all__ = [
     "PAPER_TABLE1",

@@ -15,13 +15,13 @@ What is dispersed (per sample, independent; documented default 1-sigma values in
 The entry altitude and the pull-up exit altitude stay nominal (they define the maneuver).
 Guidance always uses the nominal model; feedback policies see the true state through the
 observation.  The exact solution enters as open-loop replay of the eta(t) of the nominal
-optimum (:class:`eval.runner.OpenLoopPolicy`), held at its last value if the dispersed
+optimum (:class:`aeroassist_env.rollout.OpenLoopPolicy`), held at its last value if the dispersed
 vehicle has not finished when the schedule ends: what its lack of feedback costs.
 
 Batching.  All ``n`` samples fly in one native vector env whose truth model carries one
 parameter value per sub-env (arrays of length ``n`` in ``EnvConfig.truth``: density scale,
 m/S, (L/D)max), served by a single batched ``predict`` call per control step
-(:func:`eval.runner.run_batch`).  Every sample flies exactly its drawn values.
+(:func:`aeroassist_env.rollout.run_batch`).  Every sample flies exactly its drawn values.
 """
 
 from __future__ import annotations
@@ -36,10 +36,11 @@ import gymnasium as gym
 import numpy as np
 
 from aeroassist_env.params import make_atmosphere
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.rollout import OpenLoopPolicy, run_batch, run_episode
 from aeroassist_env.tasks import EnvConfig
 from controllers.registry import PolicyUnavailable
 from eval.cases import PAPER_CASES, Case
-from eval.runner import ENV_ID, OpenLoopPolicy, run_batch, run_episode
 from eval.suite import PolicyFactory, constants, package_version
 
 __all__ = [
@@ -166,11 +167,13 @@ _NON_RESIDUALS = ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "
 def _policy_summary(out: dict[str, np.ndarray]) -> dict[str, Any]:
     success = np.asarray(out["success"], dtype=bool)
     reasons, counts = np.unique(np.asarray(out["reason"], dtype=str), return_counts=True)
-    residuals = {
-        k: loss_stats(v)
-        for k, v in out.items()
-        if k not in _NON_RESIDUALS and k != "compute_s_per_step"
-    }
+    keys = [k for k in out if k not in _NON_RESIDUALS and k != "compute_s_per_step"]
+    # Numeric residuals get statistics; categorical ones (handoff_boundary) get counts.
+    residuals = {k: loss_stats(out[k]) for k in keys if out[k].dtype != object}
+    counts_of = {}
+    for k in (k for k in keys if out[k].dtype == object):
+        values, n_of = np.unique(np.asarray(out[k], dtype=str), return_counts=True)
+        counts_of[k] = {str(v): int(c) for v, c in zip(values, n_of, strict=True)}
     loss = np.asarray(out["velocity_loss_mps"], dtype=float)
     return {
         "velocity_loss_mps": loss_stats(loss),
@@ -180,6 +183,7 @@ def _policy_summary(out: dict[str, np.ndarray]) -> dict[str, Any]:
         "success_rate": float(success.mean()),
         "reasons": {str(r): int(c) for r, c in zip(reasons, counts, strict=True)},
         "residuals": residuals,
+        "residual_counts": counts_of,
         "compute_s_per_step": float(out["compute_s_per_step"]),
         "error": None,
     }

@@ -41,11 +41,15 @@ POLICY_RESULT_SCHEMA: dict[str, Any] = {
         "velocity_loss_mps": _NUM_OR_NULL,
         "maneuver_time_s": _NUM_OR_NULL,
         "success": {"type": ["boolean", "null"]},
-        # The env's reasons today: exit, cruise, crash, skip-out, timeout (open set: the env
-        # may add more; readers should treat unknown ones as failures unless success is true).
+        # The env's reasons today: exit, cruise, apex, overshoot, crash, skip-out, timeout (open
+        # set: readers should treat unknown ones as failures unless success is true).
         "reason": {"type": ["string", "null"]},
         "max_abs_eta": _NUM_OR_NULL,
-        "residuals": {"type": "object", "additionalProperties": _NUM_OR_NULL},
+        # Numbers, and the cruise's handoff_boundary ("altitude" | "fpa" | "none").
+        "residuals": {
+            "type": "object",
+            "additionalProperties": {"type": ["number", "string", "null"]},
+        },
         "optimality_gap_mps": _NUM_OR_NULL,
         "compute_s_per_step": _NUM_OR_NULL,
         "error": {"type": ["string", "null"]},

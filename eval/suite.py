@@ -20,10 +20,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.rollout import Episode, run_episode
 from aeroassist_env.tasks import EnvConfig
 from controllers.registry import POLICY_SPECS, PolicyUnavailable, make_policy
 from eval.cases import Case
-from eval.runner import ENV_ID, Episode, run_episode
 
 __all__ = [
     "PolicyFactory",

@@ -8,10 +8,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.rollout import OpenLoopPolicy, run_batch, run_episode
 from aeroassist_env.tasks import EnvConfig
 from eval.__main__ import main
 from eval.dispersion import Sigmas, default_case, dispersed_config, draw_samples, run_dispersion
-from eval.runner import ENV_ID, OpenLoopPolicy, run_batch, run_episode
 from eval.schema import DISPERSION_SCHEMA, validate
 
 

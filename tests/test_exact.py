@@ -13,6 +13,8 @@ import pytest
 
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.params import Model, Vehicle
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.rollout import run_episode
 from aeroassist_env.tasks import REASON_CODE, EnvConfig, score_terminal
 from controllers.exact import (
     ExactPolicy,
@@ -23,7 +25,6 @@ from controllers.exact import (
     solve_exact,
 )
 from controllers.indirect import hamiltonian_functions, solve_indirect
-from eval.runner import ENV_ID, run_episode
 
 PULLUP_90 = ("pullup", 90e3, 8200.0, -0.02)
 CRUISE_70 = ("cruise", 70e3, 9000.0, -0.035)

@@ -13,9 +13,9 @@ from scipy.integrate import quad
 from aeroassist_env.dynamics import eom
 from aeroassist_env.observation import encode_observation
 from aeroassist_env.params import Model, nondimensional
+from aeroassist_env.rollout import run_batch, run_episode
 from controllers import first_order as fo
 from controllers import zero_order as zo
-from eval.runner import run_batch, run_episode
 
 ND = nondimensional(Model())
 NODES_REF = fo.gauss_legendre_unit(64)

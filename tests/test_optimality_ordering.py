@@ -10,8 +10,9 @@ from __future__ import annotations
 import gymnasium as gym
 import pytest
 
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.rollout import run_episode
 from controllers.registry import PolicyUnavailable, make_policy
-from eval.runner import ENV_ID, run_episode
 
 TABLE1 = [(h, 8200.0, -0.02) for h in (100e3, 90e3, 80e3, 70e3)]
 TABLE2 = [

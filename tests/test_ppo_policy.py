@@ -12,10 +12,10 @@ import pytest
 import yaml
 
 import aeroassist_env  # noqa: F401
+from aeroassist_env.rollout import run_episode
 from controllers.ppo import PPOPolicy, make_policy, pretrained_dir
 from controllers.registry import PolicyUnavailable
 from controllers.registry import make_policy as make_registered
-from eval.runner import run_episode
 from training.config import TASK_ENV_ID
 
 # One paper case per task: Table 1 (90 km, 8200 m/s, -0.02 rad) and Table 2 (70 km, -0.035 rad).

@@ -14,8 +14,9 @@ from scipy.integrate import solve_ivp
 import aeroassist_env  # noqa: F401
 from aeroassist_env.observation import decode_observation, encode_observation
 from aeroassist_env.params import Model, nondimensional
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.rollout import run_batch, run_episode
 from controllers import zero_order as zo
-from eval.runner import run_batch, run_episode
 
 ND = nondimensional(Model())
 PULLUP_90 = {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
@@ -470,9 +471,7 @@ def test_batch_equals_single_and_slots_reset_independently(task):
             single.final["velocity_loss_mps"], abs=1e-3
         )
     # Slot reset: re-starting slot 1 only re-solves slot 1.
-    env = gym.make_vec(
-        run_episode.__globals__["ENV_ID"][task], num_envs=2, vectorization_mode="vector_entry_point"
-    )
+    env = gym.make_vec(ENV_ID[task], num_envs=2, vectorization_mode="vector_entry_point")
     obs, _ = env.reset(seed=0, options={k: v[:2] for k, v in opts.items()})
     pol = zo.make_policy(task, None)
     pol.predict(obs, episode_start=np.array([True, True]))

@@ -42,12 +42,11 @@ import torch
 import yaml
 from stable_baselines3 import PPO
 
+from aeroassist_env.registration import ENV_ID
+
 __all__ = ["ENV_IDS", "TASK_ENV_ID", "load_hyperparams", "TrainConfig", "ZOO_KEYS", "PROJECT_KEYS"]
 
-TASK_ENV_ID = {
-    "pullup": "aeroassist_env:AeroassistPullUp-v0",
-    "cruise": "aeroassist_env:AeroassistCruise-v0",
-}
+TASK_ENV_ID = ENV_ID  # the one definition, in aeroassist_env.registration
 ENV_IDS = tuple(TASK_ENV_ID.values())
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs")
 PROJECT_KEYS = (

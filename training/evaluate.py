@@ -61,7 +61,7 @@ def evaluate_policy_on(
     policy: Any, task: str, cases: list[dict[str, float]]
 ) -> dict[str, np.ndarray]:
     """Final info arrays of ``policy`` flown once from each case (native vector env)."""
-    from eval.runner import run_batch
+    from aeroassist_env.rollout import run_batch
 
     keys = cases[0].keys()
     options = {k: np.array([c[k] for c in cases]) for k in keys}

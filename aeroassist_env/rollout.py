@@ -1,5 +1,8 @@
 """Rollouts of any policy with the common ``predict`` interface (scalar env and vector env).
 
+The lowest layer that every other one may use (``controllers`` for warm starts, ``training``
+for validation, ``eval`` for the suite): it imports only the environments.
+
 * :func:`run_episode`: one episode in the scalar env, with time histories (for the tables and
   figures).
 * :func:`run_batch`: many episodes at once in the native vector env; optionally with one
@@ -20,16 +23,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import aeroassist_env  # noqa: F401  (registers the ids)
 from aeroassist_env.observation import decode_observation
+from aeroassist_env.registration import ENV_ID
 from aeroassist_env.tasks import EnvConfig
 
-__all__ = ["Episode", "run_episode", "run_batch", "OpenLoopPolicy", "ENV_ID", "FINAL_KEYS"]
+__all__ = ["Episode", "run_episode", "run_batch", "OpenLoopPolicy", "FINAL_KEYS"]
 
-ENV_ID = {
-    "pullup": "aeroassist_env:AeroassistPullUp-v0",
-    "cruise": "aeroassist_env:AeroassistCruise-v0",
-}
 FINAL_KEYS = ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "max_abs_eta")
 _STEP_KEYS = ("altitude_m", "velocity_mps", "fpa_rad", "range_m", "time_s", "eta")
 
@@ -230,7 +229,8 @@ def run_batch(
                     out[key][samples] = info[key][ended]
                 for key, val in info["residuals"].items():
                     if not key.startswith("_"):
-                        out.setdefault(key, np.full(n, np.nan))[samples] = val[ended]
+                        fill = None if val.dtype == object else np.nan
+                        out.setdefault(key, np.full(n, fill, dtype=val.dtype))[samples] = val[ended]
                 done[sl] |= ended
     finally:
         for venv, _ in envs:
