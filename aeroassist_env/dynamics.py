@@ -117,8 +117,8 @@ def locate_crossing(
         State at the start of the step.
     eta : numpy array, shape (n,)
         Control held over the step.
-    dt : float
-        Step length [s].
+    dt : float or numpy array, shape (n,)
+        Step length [s] (per element when an array: the crossing is sought in [0, dt]).
     event : callable
         Event function of a state tuple (numpy, elementwise).
 
@@ -131,7 +131,7 @@ def locate_crossing(
     """
     n = np.shape(eta)[0]
     a = np.zeros(n)
-    b = np.full(n, float(dt))
+    b = np.broadcast_to(np.asarray(dt, dtype=float), (n,)).copy()
     fa = np.asarray(event(state0), dtype=float) * np.ones(n)
     fb = np.asarray(event(rk4_step(state0, eta, b, model, np)), dtype=float) * np.ones(n)
     c = b.copy()

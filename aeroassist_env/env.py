@@ -25,6 +25,7 @@ from aeroassist_env.tasks import (
     event_accepted,
     event_reasons,
     event_values,
+    handoff_graze,
     score_terminal,
     validate_entry,
 )
@@ -238,8 +239,23 @@ class AeroassistEnv(gym.Env):
                 break
             ev_new = event_values(new, cfg, self._exit_altitude, model)
             fired = [i for i in range(self._n_events) if ev_prev[i] < 0.0 <= ev_new[i]]
+            graze = math.nan
+            if self._handoff and 0 not in fired and -1.0 < max(ev_prev[0], ev_new[0]):
+                # Through the set with both ends outside it (tasks.handoff_graze).
+                graze = float(
+                    handoff_graze(
+                        tuple(np.array([x]) for x in state),
+                        tuple(np.array([x]) for x in new),
+                        np.array([eta]),
+                        self._dt,
+                        cfg,
+                        model,
+                    )[0]
+                )
+                if math.isfinite(graze):
+                    fired.append(0)
             if fired:
-                reason, tau, located = self._locate(state, eta, fired)
+                reason, tau, located = self._locate(state, eta, fired, graze)
                 if reason:
                     self._time_s += tau
                     state = located
@@ -263,8 +279,12 @@ class AeroassistEnv(gym.Env):
             info.update(final)
         return self._obs(), reward, terminated, truncated, info
 
-    def _locate(self, state: tuple, eta: float, fired: list[int]) -> tuple[str, float, tuple]:
-        """Earliest accepted event among ``fired``: (reason or "" if none, tau, located state)."""
+    def _locate(
+        self, state: tuple, eta: float, fired: list[int], graze_s: float = math.nan
+    ) -> tuple[str, float, tuple]:
+        """Earliest accepted event among ``fired``: (reason or "" if none, tau, located state).
+        ``graze_s``: a time inside the step at which the state is on the hand-off set (event 0
+        is then sought in [0, graze_s])."""
         arrays = tuple(np.array([x]) for x in state)
         best = (math.inf, "", state)
         for i in fired:
@@ -272,9 +292,8 @@ class AeroassistEnv(gym.Env):
             def event(s: tuple, i: int = i) -> np.ndarray:
                 return event_values(s, self.config, self._exit_altitude, self.truth_model)[i]
 
-            tau, located = locate_crossing(
-                arrays, np.array([eta]), self._dt, event, self.truth_model
-            )
+            dt = graze_s if (i == 0 and math.isfinite(graze_s)) else self._dt
+            tau, located = locate_crossing(arrays, np.array([eta]), dt, event, self.truth_model)
             if tau[0] < best[0] and event_accepted(i, located, self.config, self.truth_model)[0]:
                 best = (float(tau[0]), self._reasons[i], tuple(float(x[0]) for x in located))
         return best[1], best[0], best[2]
@@ -603,6 +622,24 @@ class AeroassistVectorEnv(VectorEnv):
             fired_any = np.zeros(n, dtype=bool)
             for i in range(len(self._reason_codes)):
                 fired_any |= (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
+            graze = None  # per lane: a time in the step on the hand-off set (NaN: none)
+            if self._handoff:
+                near = active & finite & (ev_prev[0] < 0.0) & (ev_new[0] < 0.0)
+                near &= np.maximum(ev_prev[0], ev_new[0]) > -1.0
+                lanes = np.flatnonzero(near)
+                if lanes.size:
+                    tau_g = handoff_graze(
+                        tuple(x[lanes] for x in state),
+                        tuple(x[lanes] for x in new),
+                        eta[lanes],
+                        self._dt,
+                        cfg,
+                        model.take(lanes),
+                    )
+                    if np.isfinite(tau_g).any():
+                        graze = np.full(n, np.nan)
+                        graze[lanes] = tau_g
+                        fired_any |= np.isfinite(graze)
             if active.all() and finite.all() and not fired_any.any():  # the common case
                 self._time_s += self._dt
                 state, ev_prev = new, ev_new
@@ -611,6 +648,11 @@ class AeroassistVectorEnv(VectorEnv):
             best_state = tuple(x.copy() for x in new)
             for i, code in enumerate(self._reason_codes):
                 fired = active & finite & (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
+                dt_lane = np.full(n, self._dt)
+                if i == 0 and graze is not None:
+                    grazed = np.isfinite(graze)
+                    fired |= grazed
+                    dt_lane[grazed] = graze[grazed]
                 if not fired.any():
                     continue
                 idx = np.flatnonzero(fired)
@@ -621,7 +663,7 @@ class AeroassistVectorEnv(VectorEnv):
                     return event_values(s, cfg, self._exit_altitude[idx], m)[i]
 
                 sub = tuple(x[idx] for x in state)
-                tau, located = locate_crossing(sub, eta[idx], self._dt, event, sub_model)
+                tau, located = locate_crossing(sub, eta[idx], dt_lane[idx], event, sub_model)
                 better = (tau < best_tau[idx]) & event_accepted(i, located, cfg, sub_model)
                 sel = idx[better]
                 best_tau[sel] = tau[better]

@@ -75,6 +75,7 @@ __all__ = [
     "HANDOFF_BOUNDARIES",
     "TASK_END_REASONS",
     "handoff_distance",
+    "handoff_graze",
     "handoff_margin",
     "score_terminal",
     "validate_entry",
@@ -431,6 +432,67 @@ def handoff_margin(v: Any, gamma: Any, h: Any, cfg: EnvConfig, truth: Model) -> 
             np.isfinite(err), np.minimum(1.0 - np.abs(err) / tol_h, val[near]), -1.0
         )
     return val
+
+
+def handoff_graze(
+    state0: State, state1: State, eta: np.ndarray, dt: float, cfg: EnvConfig, truth: Model
+) -> np.ndarray:
+    """Where a control step may pass *through* the hand-off set with both ends outside it.
+
+    The set is an intersection of two bands, so the state can enter it and leave it within one
+    step (the altitude band left as the flight-path-angle band is entered; the optimum meets
+    the set at such a grazing corner): a sign check of the margin at the step's ends misses
+    that.  Each of the four half-plane constraints (gamma <= tol_g, gamma >= -tol_g,
+    err <= tol_h, err >= -tol_h) is nearly linear over a step (the fastest motion, the
+    altitude/flight-path oscillation, has a period of ~300 s), so the time where all four hold
+    is predicted from their end values, and the margin is evaluated there on the RK4 solution.
+
+    Parameters: the step's start and end states (numpy arrays of the lanes to check), the held
+    eta, the step length.  Returns per lane a time ``tau`` in (0, dt] at which the state is on
+    the set (margin >= 0), or NaN where the step does not touch it; the first entry then lies
+    in [0, tau] (:func:`aeroassist_env.dynamics.locate_crossing`).
+    """
+    from aeroassist_env.dynamics import rk4_step
+
+    tol_h, tol_g = cfg.cruise_altitude_tol_m, cfg.cruise_fpa_tol_rad
+    g0, g1 = np.asarray(state0[2], dtype=float), np.asarray(state1[2], dtype=float)
+    n = g0.shape[0]
+    out = np.full(n, np.nan)
+    # Cheap prefilter: the flight-path-angle band is visited during the step.
+    visits = (np.minimum(g0, g1) <= tol_g) & (np.maximum(g0, g1) >= -tol_g)
+    idx = np.flatnonzero(visits)
+    if idx.size == 0:
+        return out
+    sub = truth.take(idx) if truth.batch_size is not None else truth
+    s0 = tuple(np.asarray(x, dtype=float)[idx] for x in state0)
+    s1 = tuple(np.asarray(x, dtype=float)[idx] for x in state1)
+    e0 = s0[3] - cruise_altitude_m(s0[1], sub, np, guess_m=s0[3], iterations=3)
+    e1 = s1[3] - cruise_altitude_m(s1[1], sub, np, guess_m=s1[3], iterations=3)
+    lo, hi = np.zeros(idx.size), np.ones(idx.size)
+    for f0, f1 in (
+        (tol_g - g0[idx], tol_g - g1[idx]),
+        (g0[idx] + tol_g, g1[idx] + tol_g),
+        (tol_h - e0, tol_h - e1),
+        (e0 + tol_h, e1 + tol_h),
+    ):
+        # f(s) = f0 + s (f1 - f0) >= 0 on [0, 1]: an interval [lo, hi] (empty if lo > hi).
+        slope = f1 - f0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.where(slope != 0.0, -f0 / slope, np.nan)
+        lo = np.where((f0 < 0.0) & (slope > 0.0), np.maximum(lo, root), lo)
+        hi = np.where((f0 >= 0.0) & (slope < 0.0), np.minimum(hi, root), hi)
+        never = (f0 < 0.0) & (f1 < 0.0) | ~np.isfinite(f0 + f1)
+        lo = np.where(never, np.inf, lo)
+    cand = np.flatnonzero(lo <= hi)
+    if cand.size == 0:
+        return out
+    tau = 0.5 * (lo[cand] + hi[cand]) * dt
+    tau = np.clip(tau, 1e-9, dt)
+    sub_c = sub.take(cand) if sub.batch_size is not None else sub
+    mid = rk4_step(tuple(x[cand] for x in s0), np.asarray(eta)[idx[cand]], tau, sub_c, np)
+    inside = handoff_margin(mid[1], mid[2], mid[3], cfg, sub_c) >= 0.0
+    out[idx[cand[inside]]] = tau[inside]
+    return out
 
 
 def handoff_distance(err_m: Any, gamma_rad: Any, cfg: EnvConfig) -> Any:

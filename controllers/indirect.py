@@ -36,6 +36,7 @@ from scipy.integrate import solve_bvp
 
 from aeroassist_env.params import Model
 from controllers.exact import (
+    FPA_SCALE_RAD,
     H_SCALE_M,
     T_SCALE_S,
     ExactSolution,
@@ -166,6 +167,9 @@ def solve_indirect(
         else 0.0
     )
     shift = np.array([0.0, 0.0, shift_m / H_SCALE_M])
+    # Likewise the final flight-path angle: 0 under (22a), or on the hand-off set's edge
+    # |gamma_f| = tol_g where that bound is active; the BVP keeps the direct value.
+    gamma_f_s = float(direct.states[-1, 1]) / FPA_SCALE_RAD if cruise else 0.0
     n = len(direct.t_mid_s)
 
     # Initial mesh: nodes and midpoints; costates (known at midpoints) interpolated to nodes.
@@ -209,7 +213,7 @@ def solve_indirect(
             grad = np.asarray(fns["psi_grad"](yb[:3] - shift, off)).ravel()
             nu = p[1]
             res += [
-                yb[1],
+                yb[1] - gamma_f_s,
                 float(psi_fn(yb[:3] - shift, off)),
                 yb[3] - (-1.0 + nu * grad[0]),
                 yb[5] - nu * grad[2],

@@ -4,7 +4,6 @@ replay consistency in the env, failure reporting, and the policy interface."""
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 import gymnasium as gym
@@ -16,6 +15,7 @@ from aeroassist_env.params import Model, Vehicle
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import run_episode
 from aeroassist_env.tasks import REASON_CODE, EnvConfig, score_terminal
+from controllers import zero_order
 from controllers.exact import (
     ExactPolicy,
     RecedingHorizonExactPolicy,
@@ -276,14 +276,20 @@ def test_policy_batch_cache_and_receding_horizon(pullup_90):
     assert abs(ep.final["velocity_loss_mps"] - pullup_90.velocity_loss_mps) < 0.5
 
 
-def test_warm_start_is_not_needed_and_zero_order_optional(pullup_90, monkeypatch):
-    """'simple' and 'auto' agree; 'auto' works without controllers.zero_order."""
+def test_warm_start_is_not_needed_and_a_broken_law_fails_loudly(pullup_90, monkeypatch):
+    """'simple' and 'auto' agree; a law that raises makes the solve raise (issue 10: a broken
+    law must fail a test, not silently change the optimizer's starting point)."""
     simple = solve_exact(*PULLUP_90, warm_start="simple")
+    assert simple.guess_source.startswith("constant eta")
     assert abs(simple.velocity_loss_mps - pullup_90.velocity_loss_mps) < 1e-3
-    monkeypatch.setitem(sys.modules, "controllers.zero_order", None)  # import now fails
-    auto = solve_exact(*PULLUP_90, warm_start="auto")
-    assert auto.success and auto.guess_source.startswith("constant eta")
-    assert abs(auto.velocity_loss_mps - pullup_90.velocity_loss_mps) < 1e-3
+    assert pullup_90.guess_source == "zero-order"
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("broken law")
+
+    monkeypatch.setattr(zero_order, "make_policy", broken)
+    with pytest.raises(RuntimeError, match="broken law"):
+        solve_exact(*PULLUP_90, warm_start="auto")
     cfg = EnvConfig(task="cruise")
     sol = solve_exact(*CRUISE_70, config=cfg, warm_start="simple")
     assert sol.success
