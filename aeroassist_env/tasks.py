@@ -540,12 +540,15 @@ def event_accepted(index: int, state: State, cfg: EnvConfig, truth: Model) -> np
     """Whether located event ``index`` ends the episode (numpy arrays of located states).
 
     ``"apex"`` rule: an upward gamma = 0 crossing (the bottom of a dive) ends the episode only
-    within ``cruise_altitude_tol_m`` of the cruise altitude.  ``"apex"`` and ``"handoff"``:
-    passing ``cruise_overshoot_m`` above it ends it only while climbing (gamma > 0).
+    within ``cruise_altitude_tol_m`` of the cruise altitude, and passing ``cruise_overshoot_m``
+    above it ends it only while climbing (gamma > 0).  ``"handoff"``: the overshoot event also
+    fires at the bottom of a dive that lies above the overshoot altitude (gamma = 0 crossed
+    upward there: the vehicle starts to climb already too high), so its located gamma ~ 0 is
+    accepted.
     """
     _, v, gamma, h = state
-    if cfg.task == "cruise" and cfg.cruise_stop in ("apex", "handoff"):
-        if index == 0 and cfg.cruise_stop == "apex":
+    if cfg.task == "cruise" and cfg.cruise_stop == "apex":
+        if index == 0:
             err = h - cruise_altitude_m(v, truth, np, guess_m=h)
             return np.isfinite(err) & (np.abs(err) <= cfg.cruise_altitude_tol_m)
         if index == 2:

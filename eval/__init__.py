@@ -7,9 +7,9 @@ Command line (also ``aeroassist-eval``)::
         --entry-fpa-rad -0.025          # any entry condition
     python -m eval dispersion --task pullup --n 1000 --seed 0   # Monte Carlo
 
-Modules: :mod:`eval.cases` (paper cases and numbers), :mod:`aeroassist_env.rollout` (rollouts,
-batched; in the env layer so that every layer may use it),
-:mod:`eval.suite` (per-policy evaluation with failure isolation), :mod:`eval.report`
-(results.json / Markdown / CSV / figures, atomic writes), :mod:`eval.schema` (the results.json
-contract), :mod:`eval.dispersion` (Monte Carlo).
+Modules (the paper's cases and the rollouts live in the env layer, :mod:`aeroassist_env.cases`
+and :mod:`aeroassist_env.rollout`, so that every layer may use them): :mod:`eval.suite`
+(per-policy evaluation with failure isolation), :mod:`eval.report` (results.json / Markdown /
+CSV / figures, atomic writes), :mod:`eval.schema` (the results.json contract),
+:mod:`eval.dispersion` (Monte Carlo).
 """

@@ -103,7 +103,7 @@ def _policy_list(text: str) -> list[str]:
 
 
 def _case_list(text: str) -> list[str]:
-    from eval.cases import PAPER_CASES
+    from aeroassist_env.cases import PAPER_CASES
 
     slugs = [c.slug for c in PAPER_CASES]
     names = [t.strip() for t in text.split(",") if t.strip()]
@@ -245,7 +245,7 @@ def _print(text: str) -> None:
 
 
 def _run_default(args: argparse.Namespace) -> int:
-    from eval.cases import PAPER_CASES
+    from aeroassist_env.cases import PAPER_CASES
     from eval.report import terminal_summary, write_report
     from eval.suite import run_suite
 
@@ -271,7 +271,7 @@ def _run_default(args: argparse.Namespace) -> int:
 
 
 def _entry_case(args: argparse.Namespace) -> Any:
-    from eval.cases import Case
+    from aeroassist_env.cases import Case
 
     if args.task == "cruise" and args.exit_altitude_km is not None:
         raise _UsageError("argument --exit-altitude-km: only valid with --task pullup")
@@ -294,7 +294,7 @@ class _UsageError(Exception):
 
 
 def _run_case(args: argparse.Namespace) -> int:
-    from eval.cases import PAPER_CASES
+    from aeroassist_env.cases import PAPER_CASES
     from eval.report import (
         atomic_write_text,
         json_dumps,
@@ -333,7 +333,7 @@ def _run_case(args: argparse.Namespace) -> int:
 
 
 def _run_dispersion(args: argparse.Namespace) -> int:
-    from eval.cases import Case
+    from aeroassist_env.cases import Case
     from eval.dispersion import Sigmas, default_case, run_dispersion, summary_text, write_histogram
     from eval.report import atomic_write_bytes, atomic_write_text, json_dumps, to_jsonable
     from eval.schema import DISPERSION_SCHEMA, validate

@@ -35,13 +35,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from aeroassist_env.cases import PAPER_CASES, Case
 from aeroassist_env.params import make_atmosphere
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import OpenLoopPolicy, run_batch, run_episode
-from aeroassist_env.tasks import EnvConfig
+from aeroassist_env.tasks import TASK_END_REASONS, EnvConfig
 from controllers.registry import PolicyUnavailable
-from eval.cases import PAPER_CASES, Case
-from eval.suite import PolicyFactory, constants, package_version
+from eval.suite import PolicyFactory, constants, env_settings, package_version
 
 __all__ = [
     "Sigmas",
@@ -233,7 +233,8 @@ def run_dispersion(
         "schema": 1,
         "kind": "dispersion",
         "package_version": package_version(),
-        "constants": constants(),
+        "constants": constants(config),
+        "env_config": env_settings(config),
         "task": task,
         "n": int(n),
         "seed": int(seed),
@@ -295,7 +296,8 @@ def run_dispersion(
         summary["policies"][name] = res
         for key, val in out.items():
             if np.ndim(val) == 1:
-                arrays[f"{name}/{key}"] = np.asarray(val, dtype=str if key == "reason" else float)
+                text = key == "reason" or np.asarray(val).dtype == object
+                arrays[f"{name}/{key}"] = np.asarray(val, dtype=str if text else float)
     return summary, arrays
 
 
@@ -323,7 +325,7 @@ def summary_text(summary: dict[str, Any]) -> str:
             rows.append([name, res["status"], "", "", "", "", "", "", ""])
             continue
         s = res["velocity_loss_mps"]
-        fails = {k: v for k, v in res["reasons"].items() if k not in ("exit", "cruise")}
+        fails = {k: v for k, v in res["reasons"].items() if k not in TASK_END_REASONS}
         rows.append(
             [
                 name,

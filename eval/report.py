@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from aeroassist_env.tasks import EnvConfig
-from eval.cases import FIGURE_CASES
+from aeroassist_env.cases import FIGURE_CASES
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.tasks import TASK_END_REASONS, EnvConfig
 from eval.schema import RESULTS_SCHEMA, validate
 from eval.suite import CaseRun, constants, package_version
 
@@ -97,12 +98,43 @@ def json_dumps(doc: Any) -> str:
 
 
 # -- results.json ----------------------------------------------------------------------------
+def _run_constants(runs: Sequence[CaseRun]) -> dict[str, Any]:
+    """The constants block from the configurations the runs used (not the defaults)."""
+    configs = [r.config for r in runs if r.config is not None]
+    stops = sorted({str(r.cruise_stop) for r in runs if r.case.task == "cruise"})
+    stop = None if not stops else (stops[0] if len(stops) == 1 else ", ".join(stops))
+    return constants(configs[0] if configs else None, cruise_stop=stop)
+
+
+def _cruise_rule_text(runs: Sequence[CaseRun]) -> str:
+    """The stopping rule and tolerances the cruise runs used, read off their configs."""
+    texts = set()
+    for run in runs:
+        cfg = run.config or EnvConfig(task="cruise", cruise_stop=run.cruise_stop or "handoff")
+        if cfg.cruise_stop == "handoff":
+            texts.add(
+                f"Episodes end by the env's cruise rule `cruise_stop=handoff` "
+                f"(`{ENV_ID['cruise'].split(':')[-1]}`): success = the first instant the state "
+                f"is in the hand-off set |h - h_cr(V)| <= {cfg.cruise_altitude_tol_m:g} m and "
+                f"|gamma| <= {cfg.cruise_fpa_tol_rad:g} rad (h_cr from the exact (22b)); misses "
+                f"(apex, overshoot > {cfg.cruise_overshoot_m:g} m) are scored by their distance "
+                "from the set."
+            )
+        else:
+            texts.add(
+                f"Episodes end by the env's cruise stopping rule (`cruise_stop={cfg.cruise_stop}`"
+                "); success = the vehicle levels off (gamma = 0) within "
+                f"{cfg.cruise_altitude_tol_m:g} m of the cruise altitude implied by its speed."
+            )
+    return "  ".join(sorted(texts))
+
+
 def results_document(runs: Sequence[CaseRun], extra: dict[str, Any] | None = None) -> dict:
     """The results.json document (schema 1), validated before it is returned."""
     doc: dict[str, Any] = {
         "schema": 1,
         "package_version": package_version(),
-        "constants": constants(),
+        "constants": _run_constants(runs),
         "cases": [run.as_json() for run in runs],
     }
     if extra:
@@ -280,17 +312,12 @@ def markdown_table(runs: Sequence[CaseRun], task: str) -> str:
             "through h_f (not a like-for-like comparison)."
         )
     else:
-        stops = sorted({str(r.cruise_stop) for r in runs})
-        stop = stops[0] if len(stops) == 1 else ", ".join(stops)
-        tol_km = EnvConfig(task="cruise").cruise_altitude_tol_m / 1e3
+        parts.append(_cruise_rule_text(runs))
         parts.append(
-            f"Episodes end by the env's cruise stopping rule (`cruise_stop={stop}`, see "
-            "`AeroassistCruiseEnv`; the paper gives none); success = the vehicle levels off "
-            f"(gamma = 0) within {tol_km:g} km of the cruise altitude implied by its speed.  "
             "`(!)` marks a gap where the policy (or exact) missed the cruise condition: a loss "
             "smaller than exact's is then *not* an improvement, it comes from not reaching "
             "the cruise condition (see the altitude error and residual columns).  The paper "
-            "prints no maneuver times and no exact loss for Table 2."
+            "prints no maneuver times and no exact loss for Table 2, and no stopping rule."
         )
     notes = _notes(runs)
     if notes:
@@ -405,7 +432,7 @@ def terminal_summary(runs: Sequence[CaseRun]) -> str:
                     text += f" {_f(None if err is None else err / 1e3, '+.1f')}km"
                 if not res["success"]:
                     # Ended by the task event but outside tolerance: a miss, not a crash.
-                    miss = res["reason"] in ("exit", "cruise")
+                    miss = res["reason"] in TASK_END_REASONS
                     text += " MISS" if miss else f" FAIL:{res['reason']}"
                 cells.append(text)
             rows.append(cells)
@@ -452,7 +479,7 @@ def write_figures(
 ) -> list[Path]:
     """Altitude, velocity and eta vs time, every policy overlaid, for the figure cases.
 
-    The figure cases are those tagged in :data:`eval.cases.PAPER_CASES` (Figs. 2-7); with
+    The figure cases are those tagged in :data:`aeroassist_env.cases.PAPER_CASES` (Figs. 2-7); with
     ``all_cases`` every case gets its three figures.
     """
     import matplotlib
@@ -465,7 +492,7 @@ def write_figures(
     for run in runs:
         if not (all_cases or run.case.figure in FIGURE_CASES):
             continue
-        eta_max = constants()["eta_max"]
+        eta_max = (run.config or EnvConfig()).nominal.vehicle.eta_max
         for qi, (quantity, ylabel, getter) in enumerate(_QUANTITIES):
             fig = Figure(figsize=(7.0, 4.5))
             FigureCanvasAgg(fig)
@@ -478,7 +505,7 @@ def write_figures(
                 err = (res.get("residuals") or {}).get("cruise_altitude_error_m")
                 if res["success"]:
                     label += ")"
-                elif res["reason"] == "cruise" and err is not None:
+                elif res["reason"] in TASK_END_REASONS and err is not None:
                     label += f", missed cruise altitude by {err / 1e3:+.1f} km)"
                 else:
                     label += f", failed: {res['reason']})"

@@ -20,11 +20,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from aeroassist_env.cases import Case
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import Episode, run_episode
 from aeroassist_env.tasks import EnvConfig
 from controllers.registry import POLICY_SPECS, PolicyUnavailable, make_policy
-from eval.cases import Case
 
 __all__ = [
     "PolicyFactory",
@@ -62,8 +62,38 @@ def package_version() -> str:
         return str(aeroassist_env.__version__)
 
 
-def constants(config: EnvConfig | None = None) -> dict[str, Any]:
-    """The nominal model's constants (the ``constants`` block of results.json)."""
+def env_settings(cfg: EnvConfig) -> dict[str, Any]:
+    """The settings a run actually used (its env's configuration), for its results and tables:
+    the stopping rule and tolerances (cruise), the control step, limits and the atmospheres."""
+    truth = cfg.truth_model.atmosphere
+    scale = getattr(truth, "density_scale", 1.0)
+    out: dict[str, Any] = {
+        "task": cfg.task,
+        "control_dt_s": float(cfg.control_dt_s),
+        "rk4_substeps": int(cfg.rk4_substeps),
+        "floor_altitude_m": float(cfg.floor_altitude_m),
+        "skip_altitude_m": float(cfg.skip_altitude_m),
+        "max_time_s": float(cfg.max_time_s),
+        "failure_penalty_mps": float(cfg.failure_penalty_mps),
+        "nominal_atmosphere": cfg.nominal.atmosphere.name,
+        "truth_atmosphere": truth.name,
+        # A dispersion draws one truth per sample: then the scale is "per-sample".
+        "truth_density_scale": float(scale) if np.ndim(scale) == 0 else "per-sample",
+    }
+    if cfg.task == "cruise":
+        out.update(
+            cruise_stop=cfg.cruise_stop,
+            cruise_altitude_tol_m=float(cfg.cruise_altitude_tol_m),
+            cruise_fpa_tol_rad=float(cfg.cruise_fpa_tol_rad),
+            cruise_overshoot_m=float(cfg.cruise_overshoot_m),
+            cruise_miss_penalty_mps=float(cfg.cruise_miss_penalty_mps),
+        )
+    return out
+
+
+def constants(config: EnvConfig | None = None, cruise_stop: str | None = None) -> dict[str, Any]:
+    """The nominal model's constants and the run's step settings (the ``constants`` block of
+    results.json), from the configuration the run used (``cruise_stop``: its cruise runs')."""
     cfg = config if config is not None else EnvConfig()
     nom = cfg.nominal
     atm, veh, pl = nom.atmosphere, nom.vehicle, nom.planet
@@ -84,7 +114,9 @@ def constants(config: EnvConfig | None = None) -> dict[str, Any]:
         "skip_altitude_m": float(cfg.skip_altitude_m),
         "cruise_altitude_tol_m": float(cfg.cruise_altitude_tol_m),
         "nominal_atmosphere": atm.name,
-        "cruise_stop": getattr(EnvConfig(task="cruise"), "cruise_stop", None),
+        "cruise_stop": cruise_stop
+        if cruise_stop is not None
+        else (cfg.cruise_stop if cfg.task == "cruise" else None),
         "max_time_s": float(cfg.max_time_s),
     }
     return out
@@ -123,7 +155,10 @@ def _episode_result(ep: Episode) -> dict[str, Any]:
         success=bool(fin.get("success", False)),
         reason=fin.get("reason"),
         max_abs_eta=_num(fin.get("max_abs_eta")),
-        residuals={k: _num(v) for k, v in (fin.get("residuals") or {}).items()},
+        residuals={
+            k: (v if isinstance(v, str) else _num(v))
+            for k, v in (fin.get("residuals") or {}).items()
+        },
         compute_s_per_step=_num(ep.compute_s_per_step),
         compute_s_total=_num(ep.compute_s_total),
         compute_s_first_step=_num(ep.compute_s_first_step),
@@ -143,11 +178,15 @@ class CaseRun:
     truth_atmosphere: str = "exponential"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     cruise_stop: str | None = None
+    config: EnvConfig | None = None  # the env configuration the policies flew
 
     def as_json(self) -> dict[str, Any]:
         out = self.case.as_json()
         out["truth_atmosphere"] = self.truth_atmosphere
         out["env_kwargs"] = dict(self.env_kwargs)
+        if self.config is not None:
+            out["env_id"] = ENV_ID[self.case.task]
+            out["env_config"] = env_settings(self.config)
         if self.case.task == "cruise":
             out["cruise_stop"] = self.cruise_stop
         out["results"] = self.results
@@ -195,8 +234,11 @@ def evaluate_case(
     results: dict[str, dict[str, Any]] = {}
     episodes: dict[str, Episode] = {}
     env_kwargs = dict(env_kwargs or {})
-    probe = gym.make(ENV_ID[case.task], **env_kwargs)  # fails early on a bad env argument
-    cruise_stop = getattr(probe.unwrapped.config, "cruise_stop", None)
+    probe = gym.make(  # fails early on a bad env argument; its config is reported
+        ENV_ID[case.task], atmosphere=atmosphere, density_scale=density_scale, **env_kwargs
+    )
+    run_config = probe.unwrapped.config
+    cruise_stop = run_config.cruise_stop if case.task == "cruise" else None
     probe.close()
     for name, factory in policies.items():
         if on_policy_start is not None:
@@ -239,7 +281,7 @@ def evaluate_case(
     truth = atmosphere or "exponential"
     if density_scale is not None and density_scale != 1.0:
         truth += f" x{density_scale:g}"
-    return CaseRun(case, results, episodes, truth, env_kwargs, cruise_stop)
+    return CaseRun(case, results, episodes, truth, env_kwargs, cruise_stop, run_config)
 
 
 def run_suite(

@@ -16,11 +16,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from aeroassist_env.cases import PAPER_CASES, Case
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import run_episode
 from controllers.registry import POLICY_SPECS, PolicyUnavailable
 from eval.__main__ import main
-from eval.cases import PAPER_CASES, Case
 from eval.report import atomic_write_text, write_report
 from eval.schema import RESULTS_SCHEMA, SchemaError, validate
 from eval.suite import registry_factories, run_suite

@@ -54,6 +54,7 @@ def test_shipped_policy_loads_and_succeeds_on_a_paper_case(task: str) -> None:
         "steps_per_second",
     ):
         assert key in meta, key
+    assert meta["env_id"] == TASK_ENV_ID[task]  # trained for the task's current env
 
 
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
@@ -64,6 +65,8 @@ def test_shipped_residual_policy_succeeds_on_a_paper_case(task: str) -> None:
     policy = make_registered("residual_ppo", task, env)
     ep = run_episode(policy, task, CASES[task], env=env)
     assert ep.final["success"], ep.final
+    meta = yaml.safe_load((pretrained_dir(task, "residual") / "metadata.yml").read_text())
+    assert meta["env_id"] == TASK_ENV_ID[task] and meta["variant"] == "residual"
 
 
 def test_normalization_is_the_saved_statistics_without_updates() -> None:

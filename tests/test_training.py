@@ -160,6 +160,7 @@ def test_bad_yaml_key_is_a_clear_error(tmp_path: Path) -> None:
         ({"normalize": "dict(norm_obs=True, norm_rewards=True)"}, "norm_rewards"),
         ({"env_kwargs": {"control_dt": 2.0}}, "control_dt"),
         ({"env_kwargs": {"control_dt_s": -1.0}}, "control_dt_s"),
+        ({"bc_warm_start": "best"}, "bc_warm_start"),
     ],
 )
 def test_bad_values_are_clear_errors(tmp_path: Path, override: dict, match: str) -> None:
@@ -183,11 +184,53 @@ def test_resume_without_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
         train(parse_args(_args(_config(tmp_path), tmp_path / "empty", "pullup", 512, "--resume")))
 
 
+SHIPPED_CONFIGS = ("ppo_bc.yml", "residual_bc.yml")  # the shipped policies' configs
+
+
 def test_shipped_configs_parse() -> None:
-    for name in ("ppo.yml",):
+    """The shipped configs have a section for every task's current env id and no stale one;
+    every experiment config parses for each env id it has a section for."""
+    from aeroassist_env.registration import ENV_IDS
+
+    folder = REPO / "training" / "configs"
+    for name in SHIPPED_CONFIGS:
+        doc = yaml.safe_load((folder / name).read_text())
+        assert set(doc) == set(TASK_ENV_ID.values()), name
         for task, env_id in TASK_ENV_ID.items():
-            cfg = load_hyperparams(REPO / "training" / "configs" / name, env_id)
-            assert cfg.n_envs >= 1 and cfg.env_id == env_id, task
+            cfg = load_hyperparams(folder / name, env_id)
+            assert cfg.n_envs >= 1 and cfg.env_id == env_id, (name, task)
+    experiments = sorted((folder / "experiments").glob("*.yml"))
+    assert experiments
+    for path in experiments:
+        doc = yaml.safe_load(path.read_text())
+        for env_id in doc:
+            full = env_id if ":" in env_id else f"aeroassist_env:{env_id}"
+            assert full.split(":", 1)[1] in ENV_IDS, (path.name, env_id)
+            assert load_hyperparams(path, full).env_id == full
+
+
+def test_exact_reference_is_keyed_by_the_task_rules(tmp_path: Path, monkeypatch) -> None:
+    """The cached exact loss of an entry solved under one cruise rule (v0) is never served for
+    another (v1), and the key follows the env's configuration."""
+    import json
+
+    import training.evaluate as ev
+    from aeroassist_env.registration import ENV_ID
+
+    v0, v1 = "aeroassist_env:AeroassistCruise-v0", ENV_ID["cruise"]
+    assert ev.reference_tag(v0) != ev.reference_tag(v1)
+    assert "handoff" in ev.reference_tag(v1) and "apex" in ev.reference_tag(v0)
+    case = {"entry_altitude_m": 80e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.045}
+    suffix = ":80000.0:9000.00:-0.045000"
+    cache = tmp_path / "ref.json"
+    cache.write_text(
+        json.dumps({ev.reference_tag(v0) + suffix: 1.0, ev.reference_tag(v1) + suffix: 2.0})
+    )
+    monkeypatch.setattr(ev, "CACHE_FILE", cache)
+    assert ev.exact_losses("cruise", [case], v0)["velocity_loss_mps"][0] == 1.0
+    assert ev.exact_losses("cruise", [case])["velocity_loss_mps"][0] == 2.0  # default: v1
+    with pytest.raises(ValueError, match="cruise"):
+        ev.exact_losses("pullup", [case], v1)
 
 
 def test_native_adapter_autoresets_in_the_same_step() -> None:

@@ -1,4 +1,6 @@
-"""The paper's evaluation cases and the numbers it prints for them (Tables 1 and 2).
+"""The paper's evaluation cases and the numbers it prints for them (Tables 1 and 2), and the
+envelope grids every layer evaluates on: the one definition of these facts (eval, training,
+benchmarks and tests import them; tests through ``tests/conftest.py``).
 
 Adding a case is one line in :data:`PAPER_CASES` (or build a :class:`Case` for any entry
 condition; ``paper=None`` then).  Table 1 (pull-up): entry speed 8200 m/s, entry flight-path
@@ -12,9 +14,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import product
 from typing import Any
 
-__all__ = ["Case", "PAPER_CASES", "pullup_case", "cruise_case", "paper_numbers", "FIGURE_CASES"]
+import numpy as np
+
+from aeroassist_env.tasks import TASKS, EnvConfig
+
+__all__ = [
+    "Case",
+    "PAPER_CASES",
+    "pullup_case",
+    "cruise_case",
+    "paper_numbers",
+    "paper_cases",
+    "paper_entries",
+    "FIGURE_CASES",
+    "TABLE2_FPA_AT_70KM_RAD",
+    "TABLE2_FPA_AT_100KM_RAD",
+    "cruise_line_fpa_rad",
+    "grid_entries",
+    "random_entries",
+]
 
 
 @dataclass(frozen=True)
@@ -143,3 +164,57 @@ PAPER_CASES: tuple[Case, ...] = (
 
 # Figure tag -> paper figure numbers (altitude, velocity, normalized lift coefficient).
 FIGURE_CASES = {"pullup": (2, 3, 4), "cruise": (5, 6, 7)}
+
+
+# The Table 2 pairing of entry altitude and angle: a straight line through its four entries
+# (-0.035 rad at 70 km to -0.065 rad at 100 km; the 80 and 90 km entries lie on it to 1e-3).
+TABLE2_FPA_AT_70KM_RAD = -0.035
+TABLE2_FPA_AT_100KM_RAD = -0.065
+
+
+def cruise_line_fpa_rad(altitude_m: Any) -> Any:
+    """Entry angle on the Table 2 line at ``altitude_m`` (float or array)."""
+    frac = (np.asarray(altitude_m, dtype=float) - 70e3) / 30e3
+    out = TABLE2_FPA_AT_70KM_RAD + frac * (TABLE2_FPA_AT_100KM_RAD - TABLE2_FPA_AT_70KM_RAD)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def paper_cases(task: str) -> tuple[Case, ...]:
+    """The paper's cases of ``task`` (Table 1 or Table 2), highest entry first."""
+    _check_task(task)
+    return tuple(c for c in PAPER_CASES if c.task == task)
+
+
+def paper_entries(task: str) -> list[tuple[float, float, float]]:
+    """``(h_i, V_i, gamma_i)`` of the paper's cases of ``task``."""
+    return [(c.entry_altitude_m, c.entry_velocity_mps, c.entry_fpa_rad) for c in paper_cases(task)]
+
+
+# The evaluation grid: 63 entries over each default envelope (h 70..100 km every 5 km x 3
+# speeds x 3 angles; pull-up angles absolute, cruise angles offset from the Table 2 line).
+GRID_ALTITUDES_M = tuple(float(h) for h in np.arange(70e3, 100e3 + 1, 5e3))
+GRID_SPEEDS_MPS = {"pullup": (8000.0, 8200.0, 8400.0), "cruise": (8800.0, 9200.0, 9000.0)}
+GRID_FPA_RAD = {"pullup": (-0.03, -0.02, -0.01), "cruise": (-0.005, 0.0, 0.005)}
+
+
+def grid_entries(task: str) -> list[tuple[float, float, float]]:
+    """The 63-entry evaluation grid of ``task`` as ``(h_i, V_i, gamma_i)``."""
+    _check_task(task)
+    out = []
+    for h, v, g in product(GRID_ALTITUDES_M, GRID_SPEEDS_MPS[task], GRID_FPA_RAD[task]):
+        fpa = g if task == "pullup" else cruise_line_fpa_rad(h) + g
+        out.append((h, v, float(fpa)))
+    return out
+
+
+def random_entries(task: str, n: int, seed: int) -> list[tuple[float, float, float]]:
+    """``n`` entries drawn from the task's default envelope (the env's reset distribution)."""
+    _check_task(task)
+    rng = np.random.default_rng(seed)
+    h, v, g = EnvConfig(task=task).entry_envelope.sample(rng, n)
+    return [(float(a), float(b), float(c)) for a, b, c in zip(h, v, g, strict=True)]
+
+
+def _check_task(task: str) -> None:
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {TASKS}, got {task!r}")
