@@ -15,7 +15,7 @@ this is (36) (the boundary term r1(z_f) dz_f/dx is the derivative of the upper l
 Implementation notes and deviations (each tested):
 
 * Quadrature: Gauss-Legendre with :data:`N_NODES` = 16 nodes in a variable graded into the end
-  layers of 1/delta0 (:func:`_mapped_nodes`).  Convergence study (``controllers/reproduce.py``,
+  layers of 1/delta0 (:func:`_mapped_nodes`).  Convergence study (``eval/reproduce.py``,
   worst relative error of lambda_1 vs 96 nodes over the states of the paper trajectories):
   pull-up 6.0e-4 / 2.4e-5 / 8.9e-7 / 5.4e-9 and cruise 3.8e-2 / 1.2e-2 / 1.0e-3 / 2.5e-5 at
   6 / 8 / 12 / 16 nodes.  (A plain rule in s needed ~24 nodes for 1e-3 on the pull-up and

@@ -20,7 +20,7 @@ Deviations from the printed equations (each covered by ``tests/test_zero_order.p
   ``gamma > 0`` and ``k = A2 z_f / gamma < SWITCH_K`` (= 0.25).  On the root of (18) the exact
   law is eta = (sqrt(1 + k^2) - 1) / k = k/2 - k^3/8 + ..., so the jump at the switch is
   relative ~ k^2/4 = 1.6 % of an eta of ~0.12 (measured on the 90 km pull-up: 0.1238 -> 0.1217
-  at t = 200 s, 69 s before the exit; ``controllers/reproduce.py``); below the threshold (17b)'s
+  at t = 200 s, 69 s before the exit; ``eval/reproduce.py``); below the threshold (17b)'s
   numerator is a cancellation of order k^2/6 < 1 %, which amplifies the Newton-tracking error of
   z_f by > 100.  (21) is never evaluated near its own singularity: gamma > A2 z_f / 0.25 > 0.
 * Pull-up root admissibility: (18) factors as phi(z) psi(z) with

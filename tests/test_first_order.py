@@ -135,7 +135,7 @@ def _trajectory_states(task):
 
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
 def test_quadrature_converged_at_default_node_count(task):
-    """The convergence study behind N_NODES (``python -m controllers.reproduce`` prints it): on
+    """The convergence study behind N_NODES (``python -m eval.reproduce`` prints it): on
     states of the paper trajectories lambda_1 with N_NODES = 16 is within 1e-4 of the 64-node
     value (measured 2.5e-5 cruise, 5e-9 pull-up; 12 nodes give 1e-3 and 9e-7)."""
     nodes = fo.gauss_legendre_unit(fo.N_NODES)

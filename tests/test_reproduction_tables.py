@@ -1,6 +1,6 @@
 """The paper's Tables 1 and 2 reproduced in closed loop (env, full equations (1)), as regression
-bounds on the figures this implementation achieves (``python -m controllers.reproduce`` prints
-them beside the paper's), plus the acceptance bar of issue 3.
+bounds on the figures this implementation achieves (``python -m eval.reproduce`` prints
+them beside the paper's), plus the acceptance bar of issue 3 and the hand-off task's (issue 9).
 
 Achieved with rho_s = 1.225 kg/m^3, 1/beta = 7.0 km (the env's nominal model).  Paper figures:
 Table 1 losses zero/first 20/19, 51/49, 100/91, 146/135 m/s, times 323/337, 275/290, 193/213,
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from controllers.reproduce import (
+from eval.reproduce import (
     PAPER_TABLE1,
     PAPER_TABLE2,
     TABLE2_CASES,
@@ -28,6 +28,13 @@ ACHIEVED_T1 = {
     90: {"zero": (58.8, 269.3), "first": (55.3, 337.5)},
     80: {"zero": (102.1, 178.4), "first": (95.9, 209.0)},
     70: {"zero": (139.1, 85.3), "first": (136.9, 94.8)},
+}
+# Achieved on the hand-off task (v1): (loss m/s, h - h_c(V) km at the hand-off).
+ACHIEVED_T2_HANDOFF = {
+    100: {"zero": (374.9, -0.24), "first": (361.2, -0.18)},
+    90: {"zero": (289.9, -0.36), "first": (279.5, -0.30)},
+    80: {"zero": (291.1, -0.35), "first": (281.7, -0.30)},
+    70: {"zero": (349.2, -0.28), "first": (335.9, -0.22)},
 }
 # Achieved at the first upward gamma = 0 crossing: (loss m/s, h - h_c(V) km).
 ACHIEVED_T2 = {
@@ -88,6 +95,20 @@ def test_table2_regression_at_first_upward_crossing(table2):
         assert row["first"][0] < row["zero"][0]
         # Known miss (NOTES.md item 7): far below the paper's 242-295 m/s at this event.
         assert table2[h]["zero"]["loss"] < 0.7 * PAPER_TABLE2[h]["zero"]
+
+
+def test_table2_hand_off_regression_and_success():
+    """Issue 9: both laws, unchanged, hand off on all four Table 2 cases (v1), first <= zero."""
+    res = run_table2()  # cruise_stop="handoff", the default
+    print("\n" + format_table2(res))
+    for h, row in ACHIEVED_T2_HANDOFF.items():
+        for law, (loss, err_km) in row.items():
+            r = res[h][law]
+            assert r["reason"] == "cruise" and r["success"], (h, law, r)
+            assert r["loss"] == pytest.approx(loss, abs=max(1.0, 0.01 * loss))
+            assert r["altitude_error_m"] / 1e3 == pytest.approx(err_km, abs=0.05)
+            assert abs(r["fpa_rad"]) <= 2e-3 + 1e-9
+        assert res[h]["first"]["loss"] < res[h]["zero"]["loss"]
 
 
 def test_cruise_stopping_rule_eta_minus_one_regression():

@@ -1,5 +1,5 @@
 """Reproduce the paper's Tables 1 and 2 with the zero- and first-order laws (``python -m
-controllers.reproduce``), beside the paper's numbers, with the sensitivity to the unstated
+eval.reproduce``), beside the paper's numbers, with the sensitivity to the unstated
 atmosphere constants rho_s and 1/beta.
 
 Closed-loop runs use the env (:func:`aeroassist_env.rollout.run_episode`): full equations (1),
@@ -7,10 +7,12 @@ RK4 with the control held over 1 s, terminal events located inside the step.  Th
 (what the laws believe) and the truth are the same exponential atmosphere here.
 
 Table 2 ("guidance to an optimal cruise altitude"): the paper does not say when its cruise
-runs stopped (``NOTES.md`` item 7).  The env ends at the first upward crossing of gamma = 0
-and scores the exact cruise condition (22b) there.  :func:`cruise_stopping_rules` flies on
-past that point (same RK4 step from :mod:`aeroassist_env.dynamics`, same observation encoding)
-and reports the loss and the residuals at other plausible stopping rules.
+runs stopped (``NOTES.md`` item 7).  :func:`run_table2` flies the env's cruise task under a
+stopping rule: ``"handoff"`` (the default, ``AeroassistCruise-v1``: the first entry into the
+hand-off set |h - h_cr(V)| <= 500 m, |gamma| <= 2e-3 rad), ``"first-upward"`` (the first
+upward gamma = 0 crossing, scored there) or ``"apex"`` (v0).  :func:`cruise_stopping_rules`
+flies on past the events (same RK4 step from :mod:`aeroassist_env.dynamics`, same observation
+encoding) and reports the loss and the residuals at other plausible stopping rules.
 """
 
 from __future__ import annotations
@@ -21,11 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from aeroassist_env.cases import Case, paper_cases
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.observation import encode_observation
 from aeroassist_env.params import ExponentialAtmosphere, Model
 from aeroassist_env.rollout import run_episode
-from aeroassist_env.tasks import cruise_altitude_m
+from aeroassist_env.tasks import CRUISE_V0_KWARGS, cruise_altitude_m
 from controllers.zero_order import SWITCH_K
 
 __all__ = [
@@ -40,23 +43,26 @@ __all__ = [
     "main",
 ]
 
-# Paper: entry altitude km -> {law: (velocity loss m/s, maneuver time s)}
+
+def _km(case: Case) -> int:
+    return round(case.entry_altitude_m / 1e3)
+
+
+def _entry(case: Case) -> tuple[float, float, float]:
+    return (case.entry_altitude_m, case.entry_velocity_mps, case.entry_fpa_rad)
+
+
+# Views of aeroassist_env.cases (the one definition), keyed by entry altitude [km].
+# Paper: {law: (velocity loss m/s, maneuver time s)} and {law: velocity loss m/s}.
 PAPER_TABLE1 = {
-    100: {"zero": (20.0, 323.0), "first": (19.0, 337.0)},
-    90: {"zero": (51.0, 275.0), "first": (49.0, 290.0)},
-    80: {"zero": (100.0, 193.0), "first": (91.0, 213.0)},
-    70: {"zero": (146.0, 100.0), "first": (135.0, 118.0)},
+    _km(c): {k: (v["velocity_loss_mps"], v["maneuver_time_s"]) for k, v in c.paper.items()}
+    for c in paper_cases("pullup")
 }
-# Paper: entry altitude km -> {law: velocity loss m/s}
 PAPER_TABLE2 = {
-    100: {"zero": 253.0, "first": 244.0},
-    90: {"zero": 260.0, "first": 242.0},
-    80: {"zero": 295.0, "first": 292.0},
-    70: {"zero": 264.0, "first": 261.0},
+    _km(c): {k: v["velocity_loss_mps"] for k, v in c.paper.items()} for c in paper_cases("cruise")
 }
-TABLE1_CASES = {h: (h * 1e3, 8200.0, -0.02) for h in (100, 90, 80, 70)}
-TABLE2_CASES = {100: (100e3, 9000.0, -0.065), 90: (90e3, 9000.0, -0.054),
-                80: (80e3, 9000.0, -0.045), 70: (70e3, 9000.0, -0.035)}  # fmt: skip
+TABLE1_CASES = {_km(c): _entry(c) for c in paper_cases("pullup")}
+TABLE2_CASES = {_km(c): _entry(c) for c in paper_cases("cruise")}
 LAWS = ("zero", "first")
 
 
@@ -102,9 +108,10 @@ def run_table1(model: Model | None = None, laws: tuple[str, ...] = LAWS) -> dict
 
 
 def run_table2(
-    model: Model | None = None, laws: tuple[str, ...] = LAWS, cruise_stop: str = "first-upward"
+    model: Model | None = None, laws: tuple[str, ...] = LAWS, cruise_stop: str = "handoff"
 ) -> dict:
-    """Table 2 at the env's terminal event under ``cruise_stop`` ("first-upward" | "apex")."""
+    """Table 2 at the env's terminal event under ``cruise_stop`` ("handoff", the v1 default,
+    | "first-upward" | "apex"); the env's other settings are its defaults."""
     model = nominal_model() if model is None else model
     out: dict = {}
     for h_km, case in TABLE2_CASES.items():
@@ -115,7 +122,11 @@ def run_table2(
                 "cruise",
                 _options(case),
                 nominal=model,
-                cruise_stop=cruise_stop,
+                **(
+                    dict(CRUISE_V0_KWARGS)
+                    if cruise_stop == "apex"
+                    else {"cruise_stop": cruise_stop}
+                ),
             )
             f = ep.final
             res = f["residuals"]
@@ -123,6 +134,8 @@ def run_table2(
                 "loss": float(f["velocity_loss_mps"]),
                 "time": float(f["maneuver_time_s"]),
                 "reason": f["reason"],
+                "success": bool(f["success"]),
+                "fpa_rad": float(res["fpa_rad"]),
                 "altitude_error_m": float(res["cruise_altitude_error_m"]),
                 "condition_residual": float(res["cruise_condition_residual"]),
                 "final_eta": float(res["final_eta"]),
@@ -230,9 +243,14 @@ def format_table1(res: dict) -> str:
     return "\n".join(lines)
 
 
-def format_table2(res: dict) -> str:
+def format_table2(res: dict, cruise_stop: str = "handoff") -> str:
+    rule = {
+        "handoff": "first entry into the hand-off set (AeroassistCruise-v1)",
+        "first-upward": "first upward gamma = 0 crossing",
+        "apex": "the v0 'apex' rule",
+    }[cruise_stop]
     lines = [
-        "Table 2, cruise (V_i = 9000 m/s), env terminal event = first upward gamma = 0 crossing",
+        f"Table 2, cruise (V_i = 9000 m/s), env terminal event = {rule}",
         "h_i km | law   | loss ours (paper) diff | time s | h - h_c(V) km | (22b) resid | eta_f",
     ]
     for h_km, row in res.items():
@@ -374,8 +392,10 @@ def main(argv: list[str] | None = None) -> None:
     print(format_table1(run_table1()))
     print()
     print(format_table2(run_table2()))
+    print()
+    print(format_table2(run_table2(cruise_stop="first-upward"), "first-upward"))
     apex = run_table2(cruise_stop="apex")
-    print("Under the env's default cruise_stop='apex': " + ", ".join(
+    print("Under v0's cruise_stop='apex': " + ", ".join(
         f"{h} km {law}: {r['reason']} at {r['time']:.0f} s, loss {r['loss']:.0f} m/s"
         for h, row in apex.items() for law, r in row.items()))  # fmt: skip
     print()
