@@ -187,3 +187,18 @@ def test_an_entry_already_on_the_set_hands_off_at_once():
     venv.reset(options=options)
     _, reward, term, _, info = venv.step(np.zeros((2, 1), dtype=np.float32))
     assert term.all() and info["success"].all() and (reward == 0.0).all()
+
+
+@pytest.mark.slow
+def test_the_laws_hand_off_from_95_percent_of_the_envelope():
+    """Issue 9 target: the paper's laws, unchanged, succeed on >= 95 % of 1000 random cruise
+    envelope entries; every miss is a scored task miss (apex / overshoot), never a failure,
+    and is reported with its entry and end state."""
+    from eval.envelope import run_envelope
+
+    doc = run_envelope("cruise", 1000, seed=0, policies=("zero", "first"))
+    for law, res in doc["policies"].items():
+        assert res["success_rate"] >= 0.95, (law, res["success_rate"], res["reasons"])
+        n_miss = round((1.0 - res["success_rate"]) * 1000)
+        assert len(res["misses"]) == n_miss
+        assert {m["reason"] for m in res["misses"]} <= {"apex", "overshoot"}, law
