@@ -166,10 +166,8 @@ def make_policy(
         )
     base = None
     if variant == "residual":
-        try:
-            from controllers.zero_order import make_policy as make_zero_order
-        except ImportError as exc:
-            raise PolicyUnavailable(f"residual PPO needs controllers.zero_order: {exc}") from exc
+        from controllers.zero_order import make_policy as make_zero_order
+
         if env is None:
             import gymnasium as gym
 

@@ -1,8 +1,7 @@
-"""Name -> policy factory, resolved lazily so a policy whose module has not landed (or fails to
-import) is reported as missing instead of breaking everything else.
-
-Each entry names a module and a factory ``make_policy(task, env, **kwargs) -> Policy`` in it.
-Adding a policy is one line here plus its module in ``controllers/``; ``eval/`` needs no change.
+"""Name -> policy factory.  Each entry names a module and a factory
+``make_policy(task, env, **kwargs) -> Policy`` in it; modules are imported on first use, so that
+building a guidance law does not import torch.  Adding a policy is one line here plus its
+module in ``controllers/``; ``eval/`` needs no change.
 """
 
 from __future__ import annotations
@@ -10,7 +9,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ["POLICY_SPECS", "PolicyUnavailable", "make_policy", "available_policies"]
+__all__ = ["POLICY_SPECS", "PolicyUnavailable", "make_policy"]
 
 # name: (module, factory keyword arguments)
 POLICY_SPECS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -23,7 +22,7 @@ POLICY_SPECS: dict[str, tuple[str, dict[str, Any]]] = {
 
 
 class PolicyUnavailable(RuntimeError):
-    """The policy's module or its pretrained artifact is not available."""
+    """The policy has no artifact for this task (e.g. no trained model file)."""
 
 
 def make_policy(name: str, task: str, env: Any, **kwargs: Any) -> Any:
@@ -34,26 +33,11 @@ def make_policy(name: str, task: str, env: Any, **kwargs: Any) -> Any:
     ValueError
         Unknown name.
     PolicyUnavailable
-        Its module is missing or cannot be imported, or it has no artifact for this task.
+        The policy has no artifact for this task.  (A module that fails to import raises its
+        own error: a broken policy must fail loudly, not be reported as missing.)
     """
     if name not in POLICY_SPECS:
         raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(POLICY_SPECS)}")
     module_name, defaults = POLICY_SPECS[name]
-    try:
-        module = importlib.import_module(module_name)
-        factory = module.make_policy
-    except (ImportError, AttributeError) as exc:
-        raise PolicyUnavailable(f"policy {name!r} unavailable: {exc}") from exc
+    factory = importlib.import_module(module_name).make_policy
     return factory(task, env, **{**defaults, **kwargs})
-
-
-def available_policies() -> list[str]:
-    """Names whose module imports (artifacts are checked only when instantiated)."""
-    names = []
-    for name, (module_name, _) in POLICY_SPECS.items():
-        try:
-            importlib.import_module(module_name)
-        except ImportError:
-            continue
-        names.append(name)
-    return names

@@ -9,6 +9,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import TABLE1_ENTRIES, TABLE2_ENTRIES, entry_options
 
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.params import Model, Vehicle
@@ -26,8 +27,10 @@ from controllers.exact import (
 )
 from controllers.indirect import hamiltonian_functions, solve_indirect
 
-PULLUP_90 = ("pullup", 90e3, 8200.0, -0.02)
-CRUISE_70 = ("cruise", 70e3, 9000.0, -0.035)
+PULLUP_90 = ("pullup", *TABLE1_ENTRIES[1])
+PULLUP_70 = ("pullup", *TABLE1_ENTRIES[3])
+CRUISE_70 = ("cruise", *TABLE2_ENTRIES[3])
+CRUISE_100 = TABLE2_ENTRIES[0]
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +67,7 @@ def test_paper_90km_pullup_is_48(pullup_90):
     assert abs(sol.states[-1, 2] - 90e3) < 1e-3 and sol.states[-1, 1] > 0.0
 
 
-@pytest.mark.parametrize("case", [PULLUP_90, CRUISE_70, ("pullup", 70e3, 8200.0, -0.02)])
+@pytest.mark.parametrize("case", [PULLUP_90, CRUISE_70, PULLUP_70])
 def test_direct_and_indirect_agree(case):
     """The BVP of the minimum principle, started from a deliberately coarse direct solution
     (N = 10, so the start is not already the answer), converges to the direct optimum on the
@@ -85,7 +88,7 @@ def test_direct_and_indirect_agree(case):
 def test_indirect_with_active_control_bound():
     """With eta_max = 2 the cruise optimum rides the bound; direct and indirect still agree."""
     model = Model(vehicle=Vehicle(eta_max=2.0))
-    sol = solve_exact("cruise", 100e3, 9000.0, -0.065, model=model)
+    sol = solve_exact("cruise", *CRUISE_100, model=model)
     assert sol.success, sol.message
     on_bound = np.abs(sol.eta) > 2.0 - 1e-6
     assert on_bound.sum() >= 3
@@ -128,7 +131,7 @@ def test_necessary_conditions_on_direct_solution(which, request):
 def test_bound_side_of_minimum_principle():
     """Where eta sits on +eta_max (-eta_max), H must decrease (increase) towards the bound."""
     model = Model(vehicle=Vehicle(eta_max=2.0))
-    sol = solve_exact("cruise", 100e3, 9000.0, -0.065, model=model)
+    sol = solve_exact("cruise", *CRUISE_100, model=model)
     _, h_eta, scale = _conditions(sol, model)
     upper = sol.eta_mid > 2.0 - 1e-6
     lower = sol.eta_mid < -2.0 + 1e-6
@@ -151,7 +154,7 @@ def test_replay_in_env_reproduces_optimum(pullup_90):
     ep = run_episode(
         policy,
         "pullup",
-        {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02},
+        entry_options(TABLE1_ENTRIES[1]),
         env=env,
     )
     assert ep.final["reason"] == "exit"
@@ -167,7 +170,7 @@ def test_replay_cruise_in_env_reaches_cruise_point(cruise_70):
     """The cruise optimum flown in the env (RK4, 1 s hold, event location) dives, climbs back and
     ends at the cruise point (the 'apex' stopping rule) with the optimizer's loss."""
     env = gym.make(ENV_ID["cruise"])
-    options = {"entry_altitude_m": 70e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.035}
+    options = entry_options(TABLE2_ENTRIES[3])
     ep = run_episode(make_policy("cruise", env), "cruise", options, env=env)
     assert ep.final["reason"] == "cruise" and ep.final["success"]
     assert abs(ep.final["velocity_loss_mps"] - cruise_70.velocity_loss_mps) < 0.5
@@ -253,9 +256,7 @@ def test_policy_batch_cache_and_receding_horizon(pullup_90):
     """Batched predict, per-entry cache, and the receding-horizon variant in the env."""
     env = gym.make(ENV_ID["pullup"])
     policy = ExactPolicy.from_env(env)
-    obs, _ = env.reset(
-        options={"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
-    )
+    obs, _ = env.reset(options=entry_options(TABLE1_ENTRIES[1]))
     single, _ = policy.predict(obs)
     batch, _ = policy.predict(np.stack([obs, obs]), episode_start=np.array([True, True]))
     assert single.shape == (1,) and batch.shape == (2, 1)
@@ -268,7 +269,7 @@ def test_policy_batch_cache_and_receding_horizon(pullup_90):
     ep = run_episode(
         rh,
         "pullup",
-        {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02},
+        entry_options(TABLE1_ENTRIES[1]),
         env=env,
     )
     assert ep.final["reason"] == "exit"

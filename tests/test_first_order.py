@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import TABLE1_ENTRIES, TABLE2_ENTRIES
 from scipy.integrate import quad
 
 from aeroassist_env.dynamics import eom
@@ -118,8 +119,8 @@ def test_p1_against_adaptive_quadrature_of_printed_open_loop(k):
 def _trajectory_states(task):
     """States met in closed loop on the paper cases (every 10th step)."""
     opts = {
-        "pullup": [(h, 8200.0, -0.02) for h in (100e3, 90e3, 80e3, 70e3)],
-        "cruise": [(100e3, 9000.0, -0.065), (90e3, 9000.0, -0.054), (70e3, 9000.0, -0.035)],
+        "pullup": TABLE1_ENTRIES,
+        "cruise": [TABLE2_ENTRIES[i] for i in (0, 1, 3)],  # 100, 90, 70 km
     }[task]
     out = []
     for h, v, g in opts:
@@ -219,8 +220,8 @@ def test_perturbation_term_uses_exp_minus_2u_and_small_eps_is_not_small_high_up(
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
 def test_first_order_batch_equals_single(task):
     cases = {
-        "pullup": [(90e3, 8200.0, -0.02), (80e3, 8200.0, -0.02)],
-        "cruise": [(90e3, 9000.0, -0.054), (70e3, 9000.0, -0.035)],
+        "pullup": TABLE1_ENTRIES[1:3],  # 90, 80 km
+        "cruise": [TABLE2_ENTRIES[i] for i in (1, 3)],  # 90, 70 km
     }[task]
     keys = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad")
     opts = {k: np.array([c[i] for c in cases]) for i, k in enumerate(keys)}

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import TABLE1_ENTRIES, TABLE2_ENTRIES, entry_options
 from scipy.integrate import solve_ivp
 
 import aeroassist_env  # noqa: F401
@@ -19,8 +20,8 @@ from aeroassist_env.rollout import run_batch, run_episode
 from controllers import zero_order as zo
 
 ND = nondimensional(Model())
-PULLUP_90 = {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
-CRUISE_70 = {"entry_altitude_m": 70e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.035}
+PULLUP_90 = entry_options(TABLE1_ENTRIES[1])
+CRUISE_70 = entry_options(TABLE2_ENTRIES[3])
 
 
 def _monic(coeffs) -> np.ndarray:
@@ -444,18 +445,8 @@ def test_fast_decode_matches_public_decoder():
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
 def test_batch_equals_single_and_slots_reset_independently(task):
     cases = {
-        "pullup": [
-            (100e3, 8200.0, -0.02),
-            (90e3, 8200.0, -0.02),
-            (80e3, 8200.0, -0.02),
-            (70e3, 8200.0, -0.02),
-        ],
-        "cruise": [
-            (100e3, 9000.0, -0.065),
-            (90e3, 9000.0, -0.054),
-            (80e3, 9000.0, -0.045),
-            (70e3, 9000.0, -0.035),
-        ],
+        "pullup": TABLE1_ENTRIES,
+        "cruise": TABLE2_ENTRIES,
     }[task]
     opts = {
         k: np.array([c[i] for c in cases])
