@@ -221,7 +221,9 @@ def zero_order_guess(
     return law_guess("zero", task, entry, exit_altitude_m, model, cfg)
 
 
-CRUISE_CONSTANT_ETAS = (0.5, 1.0, 2.0)
+# eta = 2 was tried too: it failed to converge on 12 of 21 sample entries and never found a
+# better optimum than the others.
+CRUISE_CONSTANT_ETAS = (0.5, 1.0)
 
 
 def constant_eta_cruise_guess(

@@ -113,7 +113,16 @@ def solve_exact(
         task, model, n_intervals, float(cfg.floor_altitude_m), float(cfg.skip_altitude_m), opts
     )
     if task == "cruise" and warm_start == "auto":
-        return _solve_multistart(tr, entry, hf, cruise_starts(entry, model, cfg), tol_m, tol_g, c0)
+        capped = _transcription(
+            task,
+            model,
+            n_intervals,
+            float(cfg.floor_altitude_m),
+            float(cfg.skip_altitude_m),
+            replace(opts, max_iter=min(opts.max_iter, MULTISTART_MAX_ITER)),
+        )
+        starts = cruise_starts(entry, model, cfg)
+        return _solve_multistart(capped, tr, entry, hf, starts, tol_m, tol_g, c0)
     if isinstance(warm_start, ExactSolution):
         guess = Guess.from_solution(warm_start) if warm_start.t_s.size else None
     elif isinstance(warm_start, Guess):
@@ -142,8 +151,16 @@ def solve_exact(
     return sol
 
 
+# Iteration cap of each multi-start solve.  Measured on 21 grid and random cruise entries:
+# every winning start converged in <= 47 IPOPT iterations (most in 7-20), while the starts that
+# fail take 50-300 iterations and ~80 % of the time.  Starts that hit the cap are re-run with
+# the full ``max_iter`` only when no start converged.
+MULTISTART_MAX_ITER = 100
+
+
 def _solve_multistart(
     tr: _Transcription,
+    full: _Transcription,
     entry: tuple,
     hf: float,
     guesses: list[Guess],
@@ -151,12 +168,15 @@ def _solve_multistart(
     tol_g: float,
     c0: float,
 ) -> ExactSolution:
-    """Solve from every start and keep the best converged one (the cruise band makes the
-    problem multi-modal: the set is met after the climb-back on some entries, on the way up
-    from the bottom of the dive on others).  ``starts`` records every start's outcome."""
+    """Solve from every start (``tr``: iteration-capped NLP; ``full``: the uncapped one) and
+    keep the best converged one (the cruise band makes the problem multi-modal: the set is met
+    after the climb-back on some entries, on the way up from the bottom of the dive on others).
+    ``starts`` records every start's outcome."""
     if not guesses:
         return _no_guess(tr.task, entry, hf, time.perf_counter() - c0)
     sols = [tr.solve(entry, hf, g, tol_m, tol_g) for g in guesses]
+    if not any(s.success for s in sols):  # no start converged under the cap: full effort
+        sols += [full.solve(entry, hf, g, tol_m, tol_g) for g in guesses]
     spent = sum(s.solve_time_s for s in sols)
     starts = tuple((s.guess_source, bool(s.success), float(s.velocity_loss_mps)) for s in sols)
     ok = [s for s in sols if s.success]
