@@ -166,6 +166,7 @@ def test_markdown_and_csv(suite_dir):
     assert next(r for r in data if r["policy"] == "exploding")["error"].startswith("RuntimeError")
 
 
+@pytest.mark.slow
 def test_figures_decode_and_are_not_blank(suite_dir):
     import matplotlib.image as mpimg
 

@@ -158,6 +158,7 @@ def test_open_loop_policy_in_dispersion_and_failures_isolated():
     assert summary["policies"]["p"]["success_rate"] == 1.0
 
 
+@pytest.mark.slow
 def test_cli_dispersion_writes_valid_json_and_histogram(tmp_path, capsys):
     import matplotlib.image as mpimg
 

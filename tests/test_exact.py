@@ -232,6 +232,7 @@ def test_infeasible_entry_fails_in_bounded_time():
     assert not sol2.success and sol2.status in ("invalid_guess", "Infeasible_Problem_Detected")
 
 
+@pytest.mark.slow
 def test_cruise_first_crossing_infeasible_on_paper_case():
     """Under the env's cruise event (first upward gamma = 0 crossing) the 70 km paper case
     cannot reach the cruise altitude even at eta_max: the NLP says so instead of faking it."""

@@ -51,6 +51,7 @@ GRID_CORNERS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["pullup"])
 def test_no_policy_beats_exact_at_the_envelope_corners(task) -> None:
     """Off the paper cases too (where a local optimum would show): every successful policy

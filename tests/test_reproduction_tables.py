@@ -22,6 +22,8 @@ from eval.reproduce import (
     run_table2,
 )
 
+pytestmark = pytest.mark.slow  # closed-loop reproduction of both tables (CI runs them)
+
 # Achieved (loss m/s, time s) per entry altitude km.
 ACHIEVED_T1 = {
     100: {"zero": (24.6, 327.5), "first": (72.8, 444.8)},
