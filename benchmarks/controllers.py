@@ -23,6 +23,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import aeroassist_env  # noqa: E402, F401
+from aeroassist_env.cases import paper_entries  # noqa: E402
 from aeroassist_env.observation import encode_observation  # noqa: E402
 from aeroassist_env.params import Model  # noqa: E402
 from aeroassist_env.registration import ENV_ID  # noqa: E402
@@ -30,9 +31,11 @@ from aeroassist_env.rollout import run_episode  # noqa: E402
 from aeroassist_env.tasks import cruise_altitude_m  # noqa: E402
 from controllers import first_order, zero_order  # noqa: E402
 
+_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad")
+# The benchmark cases: the paper's 90 km pull-up and 70 km cruise entry (aeroassist_env.cases).
 CASES = {
-    "pullup": {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02},
-    "cruise": {"entry_altitude_m": 70e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.035},
+    "pullup": dict(zip(_KEYS, paper_entries("pullup")[1], strict=True)),
+    "cruise": dict(zip(_KEYS, paper_entries("cruise")[3], strict=True)),
 }
 
 

@@ -32,16 +32,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
+from aeroassist_env.cases import paper_entries  # noqa: E402
 from aeroassist_env.params import Model  # noqa: E402
 from aeroassist_env.registration import ENV_ID  # noqa: E402
 from aeroassist_env.rollout import run_episode  # noqa: E402
 from controllers.exact import make_policy, solve_exact  # noqa: E402
 from controllers.indirect import solve_indirect  # noqa: E402
 
-CASES = [("pullup", h, 8200.0, -0.02) for h in (100e3, 90e3, 80e3, 70e3)] + [
-    ("cruise", h, 9000.0, g)
-    for h, g in ((100e3, -0.065), (90e3, -0.054), (80e3, -0.045), (70e3, -0.035))
-]
+CASES = [(task, *entry) for task in ("pullup", "cruise") for entry in paper_entries(task)]
 MESHES = (10, 20, 40, 60, 120, 240)
 
 
@@ -67,7 +65,6 @@ def main() -> None:
     meshes = (10, 20, 60, 120) if args.quick else MESHES
     model = Model()
     rows, mesh_rows = [], []
-    have_zero = importlib.util.find_spec("controllers.zero_order") is not None
 
     print("Exact optimum per paper case (direct Hermite-Simpson N=60 + IPOPT; indirect solve_bvp)")
     hdr = (
@@ -123,8 +120,7 @@ def main() -> None:
         if env_note:
             print(f"{'':16}{env_note}")
     print(
-        "(cold: simple guess; auto: zero-order closed-loop guess"
-        + ("" if have_zero else " [unavailable]")
+        "(cold: simple guess; auto: zero-order closed-loop guess (pull-up), multi-start (cruise)"
         + "; resolve: warm from a neighbouring solution; all wall times incl. guess simulation)"
     )
 
@@ -175,14 +171,10 @@ def main() -> None:
     warm = statistics.median(r["resolve_s"] for r in rows)
     cold_med = statistics.median(r["cold_s"] for r in rows)
     for name in ("zero_order", "first_order"):
-        try:
-            mod = importlib.import_module(f"controllers.{name}")
-            env = gym.make(ENV_ID["pullup"])
-            pol = mod.make_policy("pullup", env)
-            ep = run_episode(pol, "pullup", options(90e3, 8200.0, -0.02), env=env)
-        except Exception as exc:  # a peer module may be missing or unfinished
-            print(f"  {name}: unavailable ({type(exc).__name__}: {exc})")
-            continue
+        mod = importlib.import_module(f"controllers.{name}")
+        env = gym.make(ENV_ID["pullup"])
+        pol = mod.make_policy("pullup", env)
+        ep = run_episode(pol, "pullup", options(*paper_entries("pullup")[1]), env=env)
         per_call = ep.compute_s_per_step
         law_rows.append(
             {"law": name, "per_call_s": per_call, "loss_mps": ep.final["velocity_loss_mps"]}
