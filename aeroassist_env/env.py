@@ -5,6 +5,7 @@ in :mod:`aeroassist_env.dynamics`, the task logic in :mod:`aeroassist_env.tasks`
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import replace
 from typing import Any
 
@@ -18,6 +19,7 @@ from aeroassist_env.dynamics import locate_crossing, rk4_step
 from aeroassist_env.observation import OBS_HIGH, OBS_LOW, encode_observation
 from aeroassist_env.params import make_atmosphere
 from aeroassist_env.tasks import (
+    MAX_ENTRY_VELOCITY_MPS,
     REASON_CODE,
     REASONS,
     EnvConfig,
@@ -45,6 +47,22 @@ OPTION_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad", "exit_
 # Warm-started Newton steps for the cruise target in the observation: the speed changes by a few
 # m/s per step and ln(rho) is linear in h (exponential model), so one step is converged.
 _TARGET_ITERATIONS = 1
+_BROKEN = (math.nan,) * 4  # the scalar env's stand-in for a state math could not compute
+
+
+def _flyable_box(cfg: EnvConfig, dt: float) -> tuple[float, float, float]:
+    """(v_max, h_lo, h_hi): where the state after one RK4 step of ``dt`` can physically be.
+
+    The speed cannot exceed that of the fastest entry (MAX_ENTRY_VELOCITY_MPS) after a fall
+    from infinity to the surface, sqrt(V^2 + 2 mu / R_e) (drag only dissipates, lift does no
+    work), here with a 25 % margin; a step starts between the floor and the skip-out altitude
+    (else the episode had ended) and moves at most v_max dt vertically.  A step outside this
+    box (or V <= 0, where the equations are singular) is an integration breakdown: "crash".
+    """
+    planet = cfg.truth_model.planet
+    escape2 = np.max(2.0 * np.asarray(planet.mu_m3ps2) / np.asarray(planet.radius_m))
+    v_max = 1.25 * math.sqrt(MAX_ENTRY_VELOCITY_MPS**2 + float(escape2))
+    return v_max, cfg.floor_altitude_m - v_max * dt, cfg.skip_altitude_m + v_max * dt
 
 
 def make_config(
@@ -58,8 +76,20 @@ def make_config(
 
     ``atmosphere`` (``"exponential"`` or ``"us76"``) and ``density_scale`` select the *truth*
     atmosphere; the nominal model (used by guidance) stays the paper's exponential one.  Other
-    keywords override :class:`EnvConfig` fields.
+    keywords override :class:`EnvConfig` fields.  ``density_scale`` must lie in
+    :data:`DENSITY_SCALE_RANGE` (0, 10]: the density of the real atmosphere at 40-130 km departs
+    from a standard model by tens of percent (a factor ~2-3 at the top under solar activity), so
+    10x covers any physical bias with margin, while a larger factor shifts the whole flight
+    into air ln(scale) scale heights denser (5 scale heights = 35 km at 150x) than the RK4 step
+    bound was measured on.  A vacuum (0) leaves the cruise task without a cruise altitude; for
+    a vacuum or a wider dispersion build ``EnvConfig.truth`` directly.
     """
+    if config is not None and not isinstance(config, EnvConfig):
+        raise ValueError(
+            f"config must be an aeroassist_env.EnvConfig or None, got {_describe(config)}"
+        )
+    if density_scale is not None:
+        density_scale = _check_density_scale(density_scale)
     cfg = config if config is not None else EnvConfig(task=task)
     if cfg.task != task:
         cfg = replace(cfg, task=task)
@@ -80,6 +110,21 @@ def make_config(
     return cfg
 
 
+DENSITY_SCALE_RANGE = (0.0, 10.0)  # open below, closed above: see make_config
+
+
+def _check_density_scale(value: Any) -> Any:
+    lo, hi = DENSITY_SCALE_RANGE
+    expected = (
+        f"a real number in ({lo:g}, {hi:g}] (or a 1-D array of them, one per vector sub-env): "
+        "a multiplicative bias on the truth density, 1 = nominal"
+    )
+    arr = _real_array(value, "density_scale", expected)
+    if arr.ndim > 1 or arr.size == 0 or not np.all(np.isfinite(arr) & (arr > lo) & (arr <= hi)):
+        raise ValueError(f"density_scale must be {expected}, got {reprlib.repr(value)}")
+    return float(arr) if arr.ndim == 0 else arr
+
+
 def _observation_space() -> spaces.Box:
     return spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
 
@@ -92,10 +137,19 @@ def _entry_from_options(
     cfg: EnvConfig, options: dict[str, Any] | None, rng: np.random.Generator, n: int | None
 ) -> tuple[Any, Any, Any, Any]:
     """Entry (h, V, gamma, h_f): the envelope draw, with any option fixing a value exactly."""
+    if options is not None and not isinstance(options, dict):
+        raise ValueError(
+            f"reset options must be a dict with keys from {list(OPTION_KEYS)} (or None), "
+            f"got {_describe(options)}"
+        )
     options = dict(options or {})
     unknown = set(options) - set(OPTION_KEYS)
     if unknown:
-        raise ValueError(f"unknown reset option(s) {sorted(unknown)}; allowed: {list(OPTION_KEYS)}")
+        raise ValueError(
+            f"unknown reset option(s) {sorted(unknown, key=str)}; allowed: {list(OPTION_KEYS)}"
+        )
+    for key, value in options.items():
+        options[key] = _option_value(key, value, n)
     h, v, g = cfg.entry_envelope.sample(rng, n)
     h = options.get("entry_altitude_m", h)
     v = options.get("entry_velocity_mps", v)
@@ -109,9 +163,63 @@ def _entry_from_options(
     return tuple(np.broadcast_to(np.asarray(x, dtype=float), shape).copy() for x in (h, v, g, hf))
 
 
+def _describe(x: Any) -> str:
+    """Short description of a rejected input for error messages (type, and value or shape)."""
+    if isinstance(x, np.ndarray):
+        return f"array of dtype {x.dtype} and shape {x.shape}"
+    return f"{type(x).__name__} {reprlib.repr(x)}"
+
+
+def _real_array(value: Any, what: str, expected: str) -> np.ndarray:
+    """``value`` as a float array if it holds real numbers (float or int), else ValueError.
+
+    Strings, bytes, booleans, complex numbers, None, dicts and object arrays are rejected (no
+    silent ``float('0.5')``, no dropped imaginary part, no ``True`` read as 1).
+    """
+    bad = value is None or isinstance(value, str | bytes | bool | np.bool_ | dict)
+    arr = None
+    if not bad:
+        try:
+            arr = np.asarray(value)
+        except Exception:  # ragged nesting, objects whose __array__ raises, ...
+            bad = True
+        else:
+            bad = arr.dtype.kind not in _REAL_KINDS
+    if bad:
+        raise ValueError(f"{what} must be {expected}, got {_describe(value)}")
+    return arr.astype(float, copy=False)
+
+
+_REAL_KINDS = ("f", "i", "u")  # numpy dtype kinds of real numbers (bool "b" and complex "c" out)
+
+
+def _option_value(name: str, value: Any, n: int | None) -> Any:
+    """A reset option as a float (scalar env) or a float / (n,) array (vector env), or
+    ValueError naming the field (range checks are :func:`validate_entry`'s)."""
+    if type(value) is float:  # the usual case
+        return value
+    if n is None:
+        arr = _real_array(value, name, "a real number (or a size-1 array of one)")
+        if arr.size != 1:
+            raise ValueError(
+                f"{name} must be a real number (or a size-1 array of one), got shape {arr.shape}"
+            )
+        return float(arr.reshape(-1)[0])
+    expected = f"a real number or an array of shape ({n},) (one value per sub-env)"
+    arr = _real_array(value, name, expected)
+    if arr.size == 1:
+        return float(arr.reshape(-1)[0])
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be {expected}, got shape {arr.shape}")
+    return arr
+
+
+_SCALAR_ACTION = "a real number (an array of shape (1,), as the action space; clipped to [-1, 1])"
+
+
 def _scalar_action(action: Any) -> float:
     """The single env's action as a float in [-1, 1] (fast path for the usual (1,) array)."""
-    if isinstance(action, np.ndarray) and action.shape == (1,):
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
         a = float(action[0])
         if not math.isfinite(a):
             raise ValueError(f"action must be finite, got {action!r}")
@@ -120,15 +228,26 @@ def _scalar_action(action: Any) -> float:
 
 
 def _check_actions(action: Any, n: int | None) -> np.ndarray:
-    a = np.asarray(action, dtype=float)
+    """Actions as a float array (n,) (1 for the scalar env), clipped; ValueError if ill-typed,
+    of the wrong size or not finite."""
     expected = 1 if n is None else n
+    if n is None:
+        what, allowed = "action", _SCALAR_ACTION
+    else:
+        what = "actions"
+        allowed = f"real numbers, an array of shape ({n}, 1) (clipped to [-1, 1])"
+    if type(action) is np.ndarray and action.dtype.kind == "f":  # the usual case
+        a = action.astype(float, copy=False)
+    else:
+        a = _real_array(action, what, allowed)
     if a.size != expected:
         raise ValueError(
-            f"action must hold {expected} value(s) (shape {(expected, 1)}), got {a.shape}"
+            f"{what} must hold {expected} value(s) (shape {(expected, 1) if n else (1,)}), "
+            f"got shape {a.shape}"
         )
     a = a.reshape(expected)
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"action must be finite, got {action!r}")
+        raise ValueError(f"{what} must be finite, got {action!r}")
     return np.clip(a, -1.0, 1.0)
 
 
@@ -163,6 +282,7 @@ class AeroassistEnv(gym.Env):
         self.observation_space = _observation_space()
         self.action_space = _action_space()
         self._dt = self.config.control_dt_s / self.config.rk4_substeps
+        self._v_max, self._h_lo, self._h_hi = _flyable_box(self.config, self._dt)
         self._reasons = event_reasons(self.config)
         self._n_events = len(self._reasons)
         self._handoff = self.task == "cruise" and self.config.cruise_stop == "handoff"
@@ -180,7 +300,10 @@ class AeroassistEnv(gym.Env):
     def _target_altitude(self, v: float, iterations: int) -> float:
         if self.task == "pullup":
             return self._exit_altitude
-        h = cruise_altitude_m(v, self.nominal_model, math, self._target, iterations)
+        try:
+            h = cruise_altitude_m(v, self.nominal_model, math, self._target, iterations)
+        except (ArithmeticError, ValueError):  # an extreme speed: numpy would give NaN
+            h = math.nan
         return h if math.isfinite(h) else self.config.floor_altitude_m
 
     def _obs(self) -> np.ndarray:
@@ -233,11 +356,24 @@ class AeroassistEnv(gym.Env):
             # Entered (reset) inside the hand-off set: nothing to guide, hand off at once.
             reason = "cruise"
         for _ in range(0 if reason else cfg.rk4_substeps):
-            new = rk4_step(state, eta, self._dt, model, math)
-            if not all(math.isfinite(x) for x in new):
-                reason = "crash"  # integration broke down (e.g. V -> 0): not a flyable state
+            try:
+                new = rk4_step(state, eta, self._dt, model, math)
+            except (ArithmeticError, ValueError):  # math's overflow / domain / zero division
+                new = _BROKEN
+            if not (
+                0.0 < new[1] <= self._v_max
+                and self._h_lo <= new[3] <= self._h_hi
+                and math.isfinite(new[2])
+                and math.isfinite(new[0])
+            ):
+                # Integration broke down (e.g. V -> 0; a non-finite state, where math raises
+                # and numpy gives inf/NaN; or one no flight reaches, _flyable_box): "crash".
+                reason = "crash"
                 break
-            ev_new = event_values(new, cfg, self._exit_altitude, model)
+            try:
+                ev_new = event_values(new, cfg, self._exit_altitude, model)
+            except (ArithmeticError, ValueError):
+                ev_new = self._event_values_numpy(new)
             fired = [i for i in range(self._n_events) if ev_prev[i] < 0.0 <= ev_new[i]]
             graze = math.nan
             if self._handoff and 0 not in fired and -1.0 < max(ev_prev[0], ev_new[0]):
@@ -278,6 +414,18 @@ class AeroassistEnv(gym.Env):
             reward -= final["penalty_mps"] / cfg.reward_scale_mps
             info.update(final)
         return self._obs(), reward, terminated, truncated, info
+
+    def _event_values_numpy(self, state: tuple) -> tuple:
+        """Event values where ``math`` raised on an extreme (finite) state: the numpy values
+        the vector env computes there (NaN, so no event fires in either env)."""
+        with np.errstate(all="ignore"):
+            values = event_values(
+                tuple(np.array([x]) for x in state),
+                self.config,
+                np.array([self._exit_altitude]),
+                self.truth_model,
+            )
+        return tuple(float(np.asarray(x).reshape(-1)[0]) for x in values)
 
     def _locate(
         self, state: tuple, eta: float, fired: list[int], graze_s: float = math.nan
@@ -369,8 +517,10 @@ class AeroassistPullUpEnv(AeroassistEnv):
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: eta = action * eta_max (eta_max = 3, C_L,max = 1.0).  Actions
-    outside [-1, 1] are clipped; a non-finite action raises ValueError.  The action is held
-    for ``control_dt_s`` (default 1 s), integrated by ``rk4_substeps`` RK4 steps.
+    outside [-1, 1] are clipped; an action that is not one finite real number (a string, bool,
+    complex number, None, dict or object array, or not of size 1) raises ValueError.  The
+    action is held for ``control_dt_s`` (default 1 s), integrated by ``rk4_substeps`` RK4
+    steps of at most 1 s each (``EnvConfig``).
 
     ## Observation Space
     ``Box(5,) float32``, see :mod:`aeroassist_env.observation` and use
@@ -393,12 +543,14 @@ class AeroassistPullUpEnv(AeroassistEnv):
     ## Starting State
     Without options: h_i ~ U(70, 100) km, V_i ~ U(8000, 8400) m/s, gamma_i ~ U(-0.03, -0.01)
     rad (the paper: 8200 m/s, -0.02 rad), h_f = h_i.  ``reset(options=...)`` fixes any of
-    ``entry_altitude_m``, ``entry_velocity_mps``, ``entry_fpa_rad``, ``exit_altitude_m``;
-    invalid values raise ValueError naming the field and its allowed range.
+    ``entry_altitude_m``, ``entry_velocity_mps``, ``entry_fpa_rad``, ``exit_altitude_m``
+    (real numbers; a size-1 list or array counts as its element); invalid values raise
+    ValueError naming the field and its allowed range.
 
     ## Episode End
     Terminated on: exit (upward crossing of h_f, located inside the step: success), crash
-    (altitude floor, default 40 km), skip-out (above 130 km).  Truncated at ``max_time_s``
+    (altitude floor, default 40 km; also a step where the integration breaks down, e.g.
+    V -> 0), skip-out (above 130 km).  Truncated at ``max_time_s``
     (default 1000 s; ``gym.make`` also adds a TimeLimit of 1200 steps).  The final ``info``
     holds ``velocity_loss_mps``, ``maneuver_time_s``, ``success``, ``reason`` (exit / crash /
     skip-out / timeout), ``residuals`` (``exit_altitude_error_m``, ``final_fpa_rad``),
@@ -408,8 +560,10 @@ class AeroassistPullUpEnv(AeroassistEnv):
     ## Arguments
     ``gym.make("aeroassist_env:AeroassistPullUp-v0", render_mode=None, config=None,
     atmosphere=None, density_scale=None, **EnvConfig fields)``: ``atmosphere`` ("exponential"
-    or "us76") and ``density_scale`` set the truth atmosphere; other keywords override
-    :class:`aeroassist_env.EnvConfig` fields (``control_dt_s``, ``exit_altitude_m``, ...).
+    or "us76") and ``density_scale`` (in (0, 10], :func:`make_config`) set the truth
+    atmosphere; other keywords override :class:`aeroassist_env.EnvConfig` fields
+    (``control_dt_s``, ``exit_altitude_m``, ...).  Every argument is checked at
+    construction: ValueError naming it and its allowed range.
 
     ## Version History
     * v0: initial release.
@@ -523,6 +677,7 @@ class AeroassistVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._dt = self.config.control_dt_s / self.config.rk4_substeps
+        self._v_max, self._h_lo, self._h_hi = _flyable_box(self.config, self._dt)
         self._reason_codes = [REASON_CODE[r] for r in event_reasons(self.config)]
         self._handoff = self.task == "cruise" and self.config.cruise_stop == "handoff"
         z = np.zeros(num_envs)
@@ -614,10 +769,17 @@ class AeroassistVectorEnv(VectorEnv):
             active = running & (reason == 0)
             if not active.any():
                 break
-            new = rk4_step(state, eta, self._dt, model, np)
-            finite = np.isfinite(new[1] + new[2] + new[3])  # one check: NaN/inf propagate
-            broke = active & ~finite
-            reason[broke] = REASON_CODE["crash"]
+            with np.errstate(all="ignore"):  # a lane that breaks down ends below, quietly
+                new = rk4_step(state, eta, self._dt, model, np)
+                v1, h1 = new[1], new[3]
+                finite = (v1 > 0.0) & (v1 <= self._v_max) & (h1 >= self._h_lo)
+                finite &= (h1 <= self._h_hi) & np.isfinite(new[0] + new[2])
+            if not finite.all():
+                # Integration broke down (e.g. V -> 0; a non-finite state; or one no flight
+                # reaches, _flyable_box): "crash".  Those lanes keep their last state (events
+                # and the observation stay finite).
+                reason[active & ~finite] = REASON_CODE["crash"]
+                new = tuple(np.where(finite, x, s) for x, s in zip(new, state, strict=True))
             ev_new = event_values(new, cfg, self._exit_altitude, model)
             fired_any = np.zeros(n, dtype=bool)
             for i in range(len(self._reason_codes)):

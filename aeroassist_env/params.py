@@ -42,8 +42,8 @@ def _check_positive(obj: object, *names: str, allow_zero: bool = False) -> None:
             ok = value.ndim == 1 and value.dtype.kind == "f" and bool(np.all(np.isfinite(value)))
             ok = ok and bool(np.all(value >= 0 if allow_zero else value > 0))
         else:
-            ok = isinstance(value, int | float) and math.isfinite(value)
-            ok = ok and (value >= 0 if allow_zero else value > 0)
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            ok = ok and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
         if not ok:
             bound = ">= 0" if allow_zero else "> 0"
             raise ValueError(
@@ -296,6 +296,20 @@ class Model:
     planet: Planet = field(default_factory=Planet)
     atmosphere: Atmosphere = field(default_factory=ExponentialAtmosphere)
     vehicle: Vehicle = field(default_factory=Vehicle)
+
+    def __post_init__(self) -> None:
+        for name, cls in (("planet", Planet), ("vehicle", Vehicle)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(
+                    f"Model.{name} must be an aeroassist_env.{cls.__name__}, "
+                    f"got {type(getattr(self, name)).__name__} {getattr(self, name)!r:.80}"
+                )
+        if not callable(getattr(self.atmosphere, "density", None)):
+            raise ValueError(
+                "Model.atmosphere must be an atmosphere (ExponentialAtmosphere, US76Atmosphere "
+                "or anything with a density(altitude_m, xp) method), "
+                f"got {type(self.atmosphere).__name__} {self.atmosphere!r:.80}"
+            )
 
     def with_(self, **changes: Any) -> Model:
         """A copy with some fields replaced (frozen dataclass convenience)."""

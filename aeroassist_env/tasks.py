@@ -50,6 +50,7 @@ at the skip-out altitude without meeting the task), timeout (a truncation, not a
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any
@@ -98,6 +99,27 @@ CRUISE_V0_KWARGS = {"cruise_stop": "apex", "cruise_altitude_tol_m": 250.0}
 
 MAX_ENTRY_VELOCITY_MPS = 15000.0
 MAX_ALTITUDE_M = 200e3
+# Longest RK4 step, control_dt_s / rk4_substeps [s] (measurement: EnvConfig's error message).
+MAX_RK4_STEP_S = 1.0
+
+
+def _is_real(value: Any) -> bool:
+    """A real number: int or float (numpy's included), not bool."""
+    if isinstance(value, bool | np.bool_):
+        return False
+    return isinstance(value, int | float | np.integer | np.floating)
+
+
+def _kind(value: Any) -> str:
+    return f"{type(value).__name__} {reprlib.repr(value)}"
+
+
+def _check_range(name: str, value: Any, lo: float, hi: float, owner: str = "EnvConfig") -> None:
+    ok = _is_real(value) and math.isfinite(value) and lo <= value <= hi
+    if not ok:
+        raise ValueError(
+            f"{owner}.{name} must be a finite number in [{lo:g}, {hi:g}], got {value!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -118,10 +140,20 @@ class EntryEnvelope:
 
     def __post_init__(self) -> None:
         for name in ("altitude_m", "velocity_mps"):
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-                raise ValueError(f"EntryEnvelope.{name} must be (low, high) with 0 < low <= high")
-        if not (0 <= self.fpa_halfwidth_rad < 0.5):
+            value = getattr(self, name)
+            pair = tuple(value) if isinstance(value, tuple | list) else None
+            ok = pair is not None and len(pair) == 2 and all(_is_real(x) for x in pair)
+            ok = ok and math.isfinite(pair[0]) and math.isfinite(pair[1])
+            if not (ok and 0 < pair[0] <= pair[1]):
+                raise ValueError(
+                    f"EntryEnvelope.{name} must be (low, high), finite numbers with "
+                    f"0 < low <= high, got {value!r}"
+                )
+            object.__setattr__(self, name, (float(pair[0]), float(pair[1])))
+        for name in ("fpa_at_low_rad", "fpa_at_high_rad"):
+            _check_range(name, getattr(self, name), -math.pi / 2, math.pi / 2, "EntryEnvelope")
+        _check_range("fpa_halfwidth_rad", self.fpa_halfwidth_rad, 0.0, 0.5, "EntryEnvelope")
+        if not self.fpa_halfwidth_rad < 0.5:
             raise ValueError("EntryEnvelope.fpa_halfwidth_rad must be in [0, 0.5)")
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> tuple[Any, Any, Any]:
@@ -162,10 +194,16 @@ class EnvConfig:
     truth : Model or None
         What the env simulates; ``None`` means the nominal model (no mismatch).
     control_dt_s : float
-        Control interval [s]: the action is held for this long (default 1 s).
+        Control interval [s]: the action is held for this long (default 1 s, at most 60 s).
     rk4_substeps : int
-        RK4 steps per control interval (default 1; RK4 at 1 s is accurate to ~1e-6 m/s here,
-        because the fastest dynamics, the altitude/flight-path oscillation, has a ~300 s period).
+        RK4 steps per control interval (default 1).  The RK4 step control_dt_s / rk4_substeps
+        must be at most :data:`MAX_RK4_STEP_S` = 1 s.  On the paper's entries the fastest
+        motion, the altitude/flight-path oscillation, has a ~300 s period, and RK4 at 1 s is
+        within 0.02 m/s of 0.01 s steps even at constant eta = +-eta_max; but a near-vertical
+        entry at 15 km/s crosses a density scale height every 0.5 s, and there the error is
+        2.4 m/s at 1 s, 35 m/s at 2 s, and from 5 s on the episode ends differently (crash vs
+        exit or skip-out) or the state overflows.  A step where the integration breaks down
+        anyway (non-finite state, e.g. V -> 0) ends the episode as ``"crash"``.
     floor_altitude_m : float
         Crash floor (default 40 km).
     skip_altitude_m : float
@@ -226,12 +264,44 @@ class EnvConfig:
     envelope: EntryEnvelope | None = None
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
+        if not (isinstance(self.task, str) and self.task in TASKS):
             raise ValueError(f"EnvConfig.task must be one of {TASKS}, got {self.task!r}")
+        if not isinstance(self.nominal, Model):
+            raise ValueError(
+                f"EnvConfig.nominal must be an aeroassist_env.Model, got {_kind(self.nominal)}"
+            )
+        if not (self.truth is None or isinstance(self.truth, Model)):
+            raise ValueError(
+                "EnvConfig.truth must be an aeroassist_env.Model or None (the nominal model), "
+                f"got {_kind(self.truth)}"
+            )
+        if not (self.envelope is None or isinstance(self.envelope, EntryEnvelope)):
+            raise ValueError(
+                "EnvConfig.envelope must be an aeroassist_env.EntryEnvelope or None (the task's "
+                f"paper envelope), got {_kind(self.envelope)}"
+            )
+        for name in _NUMBER_FIELDS:  # numpy scalars -> Python numbers (the hot paths use floats)
+            value = getattr(self, name)
+            if isinstance(value, np.integer | np.floating) and not isinstance(value, float):
+                object.__setattr__(self, name, value.item())
         _check_range("control_dt_s", self.control_dt_s, 1e-3, 60.0)
-        if not (isinstance(self.rk4_substeps, int) and 1 <= self.rk4_substeps <= 1000):
+        substeps = self.rk4_substeps
+        if not (isinstance(substeps, int) and not isinstance(substeps, bool)):
+            substeps = None
+        if substeps is None or not 1 <= substeps <= 1000:
             raise ValueError(
                 f"EnvConfig.rk4_substeps must be an integer in [1, 1000], got {self.rk4_substeps!r}"
+            )
+        step = self.control_dt_s / substeps
+        if step > MAX_RK4_STEP_S * (1.0 + 1e-12):
+            raise ValueError(
+                f"EnvConfig.control_dt_s / rk4_substeps (the RK4 step) must be <= "
+                f"{MAX_RK4_STEP_S:g} s, got {self.control_dt_s:g} / {substeps} = {step:g} s: "
+                "RK4's error grows as step^4 (measured against 0.01 s steps: at 1 s <= 0.02 m/s "
+                "on the paper's envelopes, up to 2.4 m/s on near-vertical 15 km/s plunges, where "
+                "the density e-folds every 0.5 s; at 2 s 0.2 and 35 m/s; from 5 s on "
+                "trajectories end differently and overflow).  To hold the action longer, raise "
+                f"rk4_substeps to >= {math.ceil(self.control_dt_s / MAX_RK4_STEP_S - 1e-9)}"
             )
         _check_range("floor_altitude_m", self.floor_altitude_m, 0.0, 100e3)
         _check_range("skip_altitude_m", self.skip_altitude_m, self.floor_altitude_m, MAX_ALTITUDE_M)
@@ -253,6 +323,7 @@ class EnvConfig:
         _check_range("cruise_overshoot_m", self.cruise_overshoot_m, self.cruise_altitude_tol_m, 1e5)
         if self.exit_altitude_m is not None:
             _check_exit_altitude(self.exit_altitude_m, self)
+        _check_envelope(self)
 
     @property
     def truth_model(self) -> Model:
@@ -267,17 +338,53 @@ class EnvConfig:
         return PULLUP_ENVELOPE if self.task == "pullup" else CRUISE_ENVELOPE
 
 
-def _check_range(name: str, value: Any, lo: float, hi: float) -> None:
-    ok = isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi
-    if not ok:
+_NUMBER_FIELDS = (
+    "control_dt_s",
+    "rk4_substeps",
+    "floor_altitude_m",
+    "skip_altitude_m",
+    "max_time_s",
+    "reward_scale_mps",
+    "failure_penalty_mps",
+    "cruise_altitude_tol_m",
+    "cruise_fpa_tol_rad",
+    "cruise_miss_penalty_mps",
+    "cruise_penalty_mps_per_km",
+    "cruise_overshoot_m",
+    "exit_altitude_m",
+)
+
+
+def _check_envelope(cfg: EnvConfig) -> None:
+    """The entry envelope must lie inside what :func:`validate_entry` accepts."""
+    env = cfg.envelope
+    if env is None:
+        return
+    lo, hi = env.altitude_m
+    if not (cfg.floor_altitude_m < lo and hi < cfg.skip_altitude_m):
         raise ValueError(
-            f"EnvConfig.{name} must be a finite number in [{lo:g}, {hi:g}], got {value!r}"
+            f"EnvConfig.envelope.altitude_m must lie in ({cfg.floor_altitude_m:g}, "
+            f"{cfg.skip_altitude_m:g}) m (between the floor and the skip-out altitude), "
+            f"got {env.altitude_m}"
+        )
+    if not env.velocity_mps[1] <= MAX_ENTRY_VELOCITY_MPS:
+        raise ValueError(
+            f"EnvConfig.envelope.velocity_mps must lie in (0, {MAX_ENTRY_VELOCITY_MPS:g}] m/s, "
+            f"got {env.velocity_mps}"
+        )
+    w = env.fpa_halfwidth_rad
+    extremes = (env.fpa_at_low_rad - w, env.fpa_at_high_rad - w)
+    extremes += (env.fpa_at_low_rad + w, env.fpa_at_high_rad + w)
+    if not all(-math.pi / 2 < g < math.pi / 2 for g in extremes):
+        raise ValueError(
+            "EnvConfig.envelope: the flight-path angles (fpa_at_low/high_rad +- "
+            "fpa_halfwidth_rad) must lie in (-pi/2, pi/2) rad"
         )
 
 
 def _check_exit_altitude(value: Any, cfg: EnvConfig) -> None:
     lo, hi = cfg.floor_altitude_m, cfg.skip_altitude_m
-    ok = isinstance(value, int | float) and math.isfinite(value) and lo < value < hi
+    ok = _is_real(value) and math.isfinite(value) and lo < value < hi
     if not ok:
         raise ValueError(
             f"exit_altitude_m must be a finite number in ({lo:g}, {hi:g}) m "
@@ -322,11 +429,14 @@ def validate_entry(
 
 
 def _is_number_like(value: Any) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    """Real numbers or arrays of them (not strings, booleans, complex numbers, objects)."""
+    if value is None or isinstance(value, str | bytes | bool | np.bool_ | dict):
         return False
-    return not isinstance(value, str | bytes)
+    try:
+        kind = np.asarray(value).dtype.kind
+    except Exception:  # ragged nesting, objects whose __array__ raises, ...
+        return False
+    return kind in ("f", "i", "u")
 
 
 def cruise_altitude_m(

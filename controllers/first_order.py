@@ -29,8 +29,10 @@ Implementation notes and deviations (each tested):
   lambda_0gamma, which -> 0 at the end of the pull-up.  With lambda_0gamma = (2 A1/A2) lambda_0u
   eta0 (eq. 11) it is identically eta1 = A2 lambda_1gamma / (2 A1 lambda_0u) - eta0 lambda_1u /
   lambda_0u, which we use (``NOTES.md`` item 6).
-* Fallback: where the zero-order law is on its fallback (no z_f) or the open-loop density
-  delta0(z) is not positive at every node (outside the laws' domain) eta1 = 0, i.e. the
+* Fallback: where the zero-order law is on its fallback (no z_f), the open-loop density
+  delta0(z) is not positive at every node (outside the laws' domain) or the correction is not
+  finite (the batch path's inf/NaN, the single-observation path's overflow or division by
+  zero, e.g. on an observation that does not continue the tracked episode) eta1 = 0, i.e. the
   zero-order command.  No limiter is applied to eps eta1 (the paper has none); the
   GuidancePolicy clips eta to eta_max.  At 100 km eps is not small (the eps-term of (2c) is
   ~26x the lift term A2 eta at eta = 1, vs 0.36x at 70 km): the correction is far too large
@@ -436,6 +438,11 @@ def first_order_quadrature_scalar(
     return z * sum_r, (tz_a * sum_r + z * sum_a, tz_b * sum_r + z * sum_b), min_d0
 
 
+# What Python-float arithmetic raises where numpy returns inf/NaN (overflow, division by zero,
+# math domain): the single-observation path then falls back as the batch path does.
+_MATH_ERRORS = (ArithmeticError, ValueError)
+
+
 def _corrected_scalar(
     eta0: float, quad_args: tuple, root_slope: float, nd: Any, nodes: tuple
 ) -> float:
@@ -487,10 +494,13 @@ class FirstOrderPullUp(ZeroOrderPullUp):
         delta = math.exp(-beta * h)
         dd = math.exp(-beta * h_t) - delta
         u = math.log(v / self.nd.circular_velocity_mps)
-        e0, lam_u, tang, fz = pullup_setup(gamma, dd, zf, self.nd, math)
-        return _corrected_scalar(
-            eta0, (u, gamma, delta, zf, e0, 0.0, lam_u, tang), fz, self.nd, self.nodes_list
-        )
+        try:
+            e0, lam_u, tang, fz = pullup_setup(gamma, dd, zf, self.nd, math)
+            return _corrected_scalar(
+                eta0, (u, gamma, delta, zf, e0, 0.0, lam_u, tang), fz, self.nd, self.nodes_list
+            )
+        except _MATH_ERRORS:  # where numpy gives inf/NaN: the batch path's fallback, eta0
+            return eta0
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         eta0 = super().command(obs, new_episode)
@@ -535,10 +545,13 @@ class FirstOrderCruise(ZeroOrderCruise):
             return eta0
         delta = math.exp(-self.nd.beta_per_m * h)
         u = math.log(v / self.nd.circular_velocity_mps)
-        e0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, self.nd)
-        return _corrected_scalar(
-            eta0, (u, gamma, delta, zf, e0, -1.0, lam_u, tang), gz, self.nd, self.nodes_list
-        )
+        try:
+            e0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, self.nd)
+            return _corrected_scalar(
+                eta0, (u, gamma, delta, zf, e0, -1.0, lam_u, tang), gz, self.nd, self.nodes_list
+            )
+        except _MATH_ERRORS:  # where numpy gives inf/NaN: the batch path's fallback, eta0
+            return eta0
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         eta0 = super().command(obs, new_episode)

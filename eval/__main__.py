@@ -11,7 +11,13 @@
 
 Without a sub-command: the default suite (all eight paper cases, every registered policy;
 unavailable ones are reported as missing), written to ``results/`` (or ``--out``).  Invalid
-arguments give a one-line error naming the argument and its allowed range (exit code 2).
+arguments give a one-line error naming the argument and its allowed range (exit code 2);
+Ctrl-C gives one line and exit code 130.
+
+Each run is written into a temporary directory beside ``--out`` and swapped in at the end
+(:func:`eval.report.run_directory`): a reader sees the previous run or the new one, never a
+mix, and an interrupted run changes nothing.  ``--out`` must be a new or empty directory or
+one of eval's (it keeps the other runs' files: ``results/case/``, the dispersion files).
 """
 
 from __future__ import annotations
@@ -26,18 +32,29 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from aeroassist_env.tasks import MAX_ENTRY_VELOCITY_MPS, EnvConfig
+# Only the standard library at module level: the project's (numpy, gymnasium, ...) is imported
+# inside main(), so that a Ctrl-C during those imports is caught there too (one line, 130).
 
 __all__ = ["main", "build_parser"]
 
 PROG = "aeroassist-eval"
-_CFG = EnvConfig()
-_H_LO_KM, _H_HI_KM = _CFG.floor_altitude_m / 1e3, _CFG.skip_altitude_m / 1e3
 _FPA_MAX = math.pi / 2
-try:
-    from aeroassist_env.tasks import CRUISE_STOPS as _CRUISE_STOPS
-except ImportError:  # an env without selectable cruise stopping rules
-    _CRUISE_STOPS = ()
+
+
+def _entry_limits() -> tuple[float, float, float]:
+    """(lowest, highest entry altitude [km], highest entry speed [m/s]) of the default env."""
+    from aeroassist_env.tasks import MAX_ENTRY_VELOCITY_MPS, EnvConfig
+
+    cfg = EnvConfig()
+    return cfg.floor_altitude_m / 1e3, cfg.skip_altitude_m / 1e3, MAX_ENTRY_VELOCITY_MPS
+
+
+def _cruise_stops() -> tuple[str, ...]:
+    try:
+        from aeroassist_env.tasks import CRUISE_STOPS
+    except ImportError:  # an env without selectable cruise stopping rules
+        return ()
+    return tuple(CRUISE_STOPS)
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -128,12 +145,18 @@ def _json_file(text: str) -> Path:
 
 
 def _out_dir(text: str) -> Path:
+    if not text.strip():
+        # Path("") is ".": the run would take over the current directory.
+        raise argparse.ArgumentTypeError(f"must be a directory path, got {text!r}")
     path = Path(text)
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"must be a directory, {text!r} is a file")
-    probe = path
+    # The run is written beside the directory and renamed into place: its parent must be
+    # writable (or the first existing ancestor, where the parents get created).  Whether the
+    # directory may be replaced is checked when the command starts (_check_out).
+    probe = Path(os.path.realpath(path)).parent
     while not probe.exists():
-        probe = probe.parent if str(probe.parent) != str(probe) else Path(".")
+        probe = probe.parent
     if not os.access(probe, os.W_OK):
         raise argparse.ArgumentTypeError(f"{str(probe)!r} is not writable")
     return path
@@ -157,7 +180,7 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
     )
     p.add_argument(
         "--cruise-stop",
-        choices=_CRUISE_STOPS,
+        choices=_cruise_stops(),
         default=None,
         help="the cruise env's stopping rule (default: the env's default)",
     )
@@ -165,15 +188,16 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
 
 
 def _add_entry(p: argparse.ArgumentParser, required: bool) -> None:
+    h_lo_km, h_hi_km, v_max = _entry_limits()
     p.add_argument("--task", choices=("pullup", "cruise"), required=True)
     p.add_argument(
         "--entry-altitude-km",
-        type=_number("entry-altitude-km", _H_LO_KM, _H_HI_KM, "km", True, True),
+        type=_number("entry-altitude-km", h_lo_km, h_hi_km, "km", True, True),
         required=required,
     )
     p.add_argument(
         "--entry-velocity-mps",
-        type=_number("entry-velocity-mps", 0.0, MAX_ENTRY_VELOCITY_MPS, "m/s", True, False),
+        type=_number("entry-velocity-mps", 0.0, v_max, "m/s", True, False),
         required=required,
     )
     p.add_argument(
@@ -183,7 +207,7 @@ def _add_entry(p: argparse.ArgumentParser, required: bool) -> None:
     )
     p.add_argument(
         "--exit-altitude-km",
-        type=_number("exit-altitude-km", _H_LO_KM, _H_HI_KM, "km", True, True),
+        type=_number("exit-altitude-km", h_lo_km, h_hi_km, "km", True, True),
         default=None,
         help="pull-up exit altitude (default: the entry altitude)",
     )
@@ -244,10 +268,19 @@ def _print(text: str) -> None:
     sys.stdout.flush()
 
 
+def _check_out(args: argparse.Namespace) -> None:
+    """Before any work: may the run replace ``--out``?  (OutDirError: one line, exit 2.)"""
+    from eval.report import check_out_dir
+
+    check_out_dir(args.out)
+
+
 def _run_default(args: argparse.Namespace) -> int:
     from aeroassist_env.cases import PAPER_CASES
     from eval.report import terminal_summary, write_report
     from eval.suite import run_suite
+
+    _check_out(args)
 
     cases = PAPER_CASES if args.cases is None else [c for c in PAPER_CASES if c.slug in args.cases]
     t0 = time.perf_counter()
@@ -279,7 +312,7 @@ def _entry_case(args: argparse.Namespace) -> Any:
     if args.task == "pullup":
         exit_km = args.entry_altitude_km if args.exit_altitude_km is None else args.exit_altitude_km
         exit_m = exit_km * 1e3
-    from aeroassist_env.tasks import validate_entry
+    from aeroassist_env.tasks import EnvConfig, validate_entry
 
     h, v, g = args.entry_altitude_km * 1e3, args.entry_velocity_mps, args.entry_fpa_rad
     try:
@@ -306,6 +339,7 @@ def _run_case(args: argparse.Namespace) -> int:
     from eval.suite import run_suite
 
     case = _entry_case(args)
+    _check_out(args)
     # A paper entry condition keeps its paper numbers beside ours.
     for paper_case in PAPER_CASES:
         if paper_case.options() == case.options():
@@ -321,9 +355,13 @@ def _run_case(args: argparse.Namespace) -> int:
     )
     wall = time.perf_counter() - t0
     extra = {"wall_s": wall, "truth_atmosphere": args.atmosphere}
-    if args.json is not None:
-        atomic_write_text(args.json, json_dumps(results_document(runs, extra)))
-    paths = write_report(runs, args.out, extra=extra, all_figures=True)
+    json_text = None if args.json is None else json_dumps(results_document(runs, extra))
+    inside = {}  # a --json file inside the output directory is one of the run's files
+    if args.json is not None and _in_dir(args.json, args.out):
+        inside[args.json.name] = json_text.encode("utf-8")
+    paths = write_report(runs, args.out, extra=extra, all_figures=True, extra_files=inside)
+    if args.json is not None and not inside:
+        atomic_write_text(args.json, json_text)
     _print(terminal_summary(runs) + "\n" + markdown_table(runs, case.task))
     written = f"{args.out}/ ({len(paths['figures'])} figures)"
     if args.json is not None:
@@ -335,7 +373,13 @@ def _run_case(args: argparse.Namespace) -> int:
 def _run_dispersion(args: argparse.Namespace) -> int:
     from aeroassist_env.cases import Case
     from eval.dispersion import Sigmas, default_case, run_dispersion, summary_text, write_histogram
-    from eval.report import atomic_write_bytes, atomic_write_text, json_dumps, to_jsonable
+    from eval.report import (
+        atomic_write_bytes,
+        atomic_write_text,
+        json_dumps,
+        run_directory,
+        to_jsonable,
+    )
     from eval.schema import DISPERSION_SCHEMA, validate
 
     given = [args.entry_altitude_km, args.entry_velocity_mps, args.entry_fpa_rad]
@@ -353,6 +397,7 @@ def _run_dispersion(args: argparse.Namespace) -> int:
     else:
         case = _entry_case(args)
         assert isinstance(case, Case)
+    _check_out(args)
     sigmas = Sigmas(
         args.sigma_fpa_rad,
         args.sigma_velocity_mps,
@@ -378,20 +423,44 @@ def _run_dispersion(args: argparse.Namespace) -> int:
     out = Path(args.out)
     stem = f"dispersion_{args.task}"
     json_path = args.json if args.json is not None else out / f"{stem}.json"
-    atomic_write_text(json_path, json_dumps(doc))
-    hist = write_histogram(summary, arrays, out / f"{stem}_hist.png")
+    json_inside = args.json is None or _in_dir(args.json, out)
     import numpy as np
 
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(out / f"{stem}_samples.npz", buf.getvalue())
+    # One run, swapped in whole (eval.report.run_directory): json, histogram and samples.
+    with run_directory(out, stem) as stage:
+        if json_inside:
+            atomic_write_text(stage / json_path.name, json_dumps(doc))
+        write_histogram(summary, arrays, stage / f"{stem}_hist.png")
+        atomic_write_bytes(stage / f"{stem}_samples.npz", buf.getvalue())
+    if not json_inside:
+        atomic_write_text(json_path, json_dumps(doc))
+    hist = out / f"{stem}_hist.png"
     _print(summary_text(summary))
     _print(f"\nwrote {json_path}, {hist} in {summary['wall_s']:.1f} s\n")
     return 0
 
 
+def _in_dir(path: Path, directory: Path) -> bool:
+    """Whether the file ``path`` lies directly in ``directory`` (symlinks resolved)."""
+    return os.path.realpath(path.parent if str(path.parent) else ".") == os.path.realpath(directory)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 ok, 2 invalid arguments)."""
+    """Entry point; returns the exit code (0 ok, 2 invalid arguments, 130 interrupted)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        # Ctrl-C: one line, no traceback.  A run is swapped into its output directory whole
+        # at the end (eval.report.run_directory), so an unfinished one changed nothing there.
+        sys.stderr.write(f"{PROG}: interrupted; an unfinished run leaves its output as it was\n")
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    from eval.report import OutDirError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -407,6 +476,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         # Invalid combinations found after parsing: one line, exit code 2.
         sys.stderr.write(f"{PROG}: error: {exc}\n")
+        return 2
+    except OutDirError as exc:
+        sys.stderr.write(f"{PROG}: error: argument --out: {exc}\n")
         return 2
 
 
