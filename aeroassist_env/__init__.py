@@ -11,17 +11,10 @@ maps each task to its current id; it is the one definition every layer imports::
                         vectorization_mode="vector_entry_point")
 """
 
+from aeroassist_env.config import CRUISE_ENVELOPE, PULLUP_ENVELOPE, EntryEnvelope, EnvConfig
 from aeroassist_env.dynamics import eom, locate_crossing, rk4_step
-from aeroassist_env.env import (
-    OPTION_KEYS,
-    AeroassistCruiseEnv,
-    AeroassistCruiseVectorEnv,
-    AeroassistEnv,
-    AeroassistPullUpEnv,
-    AeroassistPullUpVectorEnv,
-    AeroassistVectorEnv,
-    make_config,
-)
+from aeroassist_env.env import AeroassistCruiseEnv, AeroassistEnv, AeroassistPullUpEnv
+from aeroassist_env.inputs import OPTION_KEYS, make_config
 from aeroassist_env.observation import ObservedState, decode_observation, encode_observation
 from aeroassist_env.params import (
     ExponentialAtmosphere,
@@ -33,12 +26,11 @@ from aeroassist_env.params import (
     make_atmosphere,
     nondimensional,
 )
-from aeroassist_env.tasks import (
-    CRUISE_ENVELOPE,
-    PULLUP_ENVELOPE,
-    EntryEnvelope,
-    EnvConfig,
-    cruise_altitude_m,
+from aeroassist_env.tasks import cruise_altitude_m
+from aeroassist_env.vector_env import (
+    AeroassistCruiseVectorEnv,
+    AeroassistPullUpVectorEnv,
+    AeroassistVectorEnv,
 )
 
 __version__ = "0.1.0"

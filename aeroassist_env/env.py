@@ -1,254 +1,45 @@
-"""Gymnasium environments: the scalar env and its native vector twin.  Glue only: the physics is
-in :mod:`aeroassist_env.dynamics`, the task logic in :mod:`aeroassist_env.tasks`.
+"""The scalar Gymnasium env: :class:`AeroassistEnv`, the planar equations of motion (1)
+integrated by RK4 with events located inside the step, and its task subclasses
+:class:`AeroassistPullUpEnv` (terminal condition 7a) and :class:`AeroassistCruiseEnv` (22a-b),
+whose docstrings are the envs' documentation (with the Version History); plus
+:func:`render_trajectory`.  Glue only: the physics is in :mod:`aeroassist_env.dynamics`, the
+task logic in :mod:`aeroassist_env.tasks`, input checking in :mod:`aeroassist_env.inputs`; the
+native vector twin is :mod:`aeroassist_env.vector_env`.
 """
 
 from __future__ import annotations
 
 import math
-import reprlib
-from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
+from aeroassist_env.config import EnvConfig
 from aeroassist_env.dynamics import locate_crossing, rk4_step
-from aeroassist_env.observation import OBS_HIGH, OBS_LOW, encode_observation
-from aeroassist_env.params import make_atmosphere
+from aeroassist_env.inputs import (
+    _TARGET_ITERATIONS,
+    _action_space,
+    _entry_from_options,
+    _flyable_box,
+    _observation_space,
+    _scalar_action,
+    make_config,
+)
+from aeroassist_env.observation import encode_observation
 from aeroassist_env.tasks import (
-    MAX_ENTRY_VELOCITY_MPS,
     REASON_CODE,
-    REASONS,
-    EnvConfig,
     cruise_altitude_m,
     event_accepted,
     event_reasons,
     event_values,
     handoff_graze,
     score_terminal,
-    validate_entry,
 )
 
-__all__ = [
-    "AeroassistEnv",
-    "AeroassistPullUpEnv",
-    "AeroassistCruiseEnv",
-    "AeroassistVectorEnv",
-    "AeroassistPullUpVectorEnv",
-    "AeroassistCruiseVectorEnv",
-    "make_config",
-    "OPTION_KEYS",
-]
+__all__ = ["AeroassistEnv", "AeroassistPullUpEnv", "AeroassistCruiseEnv"]
 
-OPTION_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad", "exit_altitude_m")
-# Warm-started Newton steps for the cruise target in the observation: the speed changes by a few
-# m/s per step and ln(rho) is linear in h (exponential model), so one step is converged.
-_TARGET_ITERATIONS = 1
 _BROKEN = (math.nan,) * 4  # the scalar env's stand-in for a state math could not compute
-
-
-def _flyable_box(cfg: EnvConfig, dt: float) -> tuple[float, float, float]:
-    """(v_max, h_lo, h_hi): where the state after one RK4 step of ``dt`` can physically be.
-
-    The speed cannot exceed that of the fastest entry (MAX_ENTRY_VELOCITY_MPS) after a fall
-    from infinity to the surface, sqrt(V^2 + 2 mu / R_e) (drag only dissipates, lift does no
-    work), here with a 25 % margin; a step starts between the floor and the skip-out altitude
-    (else the episode had ended) and moves at most v_max dt vertically.  A step outside this
-    box (or V <= 0, where the equations are singular) is an integration breakdown: "crash".
-    """
-    planet = cfg.truth_model.planet
-    escape2 = np.max(2.0 * np.asarray(planet.mu_m3ps2) / np.asarray(planet.radius_m))
-    v_max = 1.25 * math.sqrt(MAX_ENTRY_VELOCITY_MPS**2 + float(escape2))
-    return v_max, cfg.floor_altitude_m - v_max * dt, cfg.skip_altitude_m + v_max * dt
-
-
-def make_config(
-    task: str,
-    config: EnvConfig | None = None,
-    atmosphere: str | None = None,
-    density_scale: float | None = None,
-    **overrides: Any,
-) -> EnvConfig:
-    """Build an :class:`EnvConfig` from keyword arguments (what ``gym.make`` passes).
-
-    ``atmosphere`` (``"exponential"`` or ``"us76"``) and ``density_scale`` select the *truth*
-    atmosphere; the nominal model (used by guidance) stays the paper's exponential one.  Other
-    keywords override :class:`EnvConfig` fields.  ``density_scale`` must lie in
-    :data:`DENSITY_SCALE_RANGE` (0, 10]: the density of the real atmosphere at 40-130 km departs
-    from a standard model by tens of percent (a factor ~2-3 at the top under solar activity), so
-    10x covers any physical bias with margin, while a larger factor shifts the whole flight
-    into air ln(scale) scale heights denser (5 scale heights = 35 km at 150x) than the RK4 step
-    bound was measured on.  A vacuum (0) leaves the cruise task without a cruise altitude; for
-    a vacuum or a wider dispersion build ``EnvConfig.truth`` directly.
-    """
-    if config is not None and not isinstance(config, EnvConfig):
-        raise ValueError(
-            f"config must be an aeroassist_env.EnvConfig or None, got {_describe(config)}"
-        )
-    if density_scale is not None:
-        density_scale = _check_density_scale(density_scale)
-    cfg = config if config is not None else EnvConfig(task=task)
-    if cfg.task != task:
-        cfg = replace(cfg, task=task)
-    unknown = set(overrides) - set(EnvConfig.__dataclass_fields__)
-    if unknown:
-        raise ValueError(
-            f"unknown env argument(s) {sorted(unknown)}; allowed: config, atmosphere, "
-            f"density_scale, {sorted(EnvConfig.__dataclass_fields__)}"
-        )
-    if overrides:
-        cfg = replace(cfg, **overrides)
-    if atmosphere is not None or density_scale is not None:
-        scale = 1.0 if density_scale is None else density_scale
-        truth = cfg.truth_model.with_(
-            atmosphere=make_atmosphere(atmosphere or "exponential", scale)
-        )
-        cfg = replace(cfg, truth=truth)
-    return cfg
-
-
-DENSITY_SCALE_RANGE = (0.0, 10.0)  # open below, closed above: see make_config
-
-
-def _check_density_scale(value: Any) -> Any:
-    lo, hi = DENSITY_SCALE_RANGE
-    expected = (
-        f"a real number in ({lo:g}, {hi:g}] (or a 1-D array of them, one per vector sub-env): "
-        "a multiplicative bias on the truth density, 1 = nominal"
-    )
-    arr = _real_array(value, "density_scale", expected)
-    if arr.ndim > 1 or arr.size == 0 or not np.all(np.isfinite(arr) & (arr > lo) & (arr <= hi)):
-        raise ValueError(f"density_scale must be {expected}, got {reprlib.repr(value)}")
-    return float(arr) if arr.ndim == 0 else arr
-
-
-def _observation_space() -> spaces.Box:
-    return spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
-
-
-def _action_space() -> spaces.Box:
-    return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-
-
-def _entry_from_options(
-    cfg: EnvConfig, options: dict[str, Any] | None, rng: np.random.Generator, n: int | None
-) -> tuple[Any, Any, Any, Any]:
-    """Entry (h, V, gamma, h_f): the envelope draw, with any option fixing a value exactly."""
-    if options is not None and not isinstance(options, dict):
-        raise ValueError(
-            f"reset options must be a dict with keys from {list(OPTION_KEYS)} (or None), "
-            f"got {_describe(options)}"
-        )
-    options = dict(options or {})
-    unknown = set(options) - set(OPTION_KEYS)
-    if unknown:
-        raise ValueError(
-            f"unknown reset option(s) {sorted(unknown, key=str)}; allowed: {list(OPTION_KEYS)}"
-        )
-    for key, value in options.items():
-        options[key] = _option_value(key, value, n)
-    h, v, g = cfg.entry_envelope.sample(rng, n)
-    h = options.get("entry_altitude_m", h)
-    v = options.get("entry_velocity_mps", v)
-    g = options.get("entry_fpa_rad", g)
-    default_exit = h if cfg.exit_altitude_m is None else cfg.exit_altitude_m
-    hf = options.get("exit_altitude_m", default_exit) if cfg.task == "pullup" else math.nan
-    validate_entry(cfg, h, v, g, hf)
-    if n is None:
-        return float(h), float(v), float(g), float(hf)
-    shape = (n,)
-    return tuple(np.broadcast_to(np.asarray(x, dtype=float), shape).copy() for x in (h, v, g, hf))
-
-
-def _describe(x: Any) -> str:
-    """Short description of a rejected input for error messages (type, and value or shape)."""
-    if isinstance(x, np.ndarray):
-        return f"array of dtype {x.dtype} and shape {x.shape}"
-    return f"{type(x).__name__} {reprlib.repr(x)}"
-
-
-def _real_array(value: Any, what: str, expected: str) -> np.ndarray:
-    """``value`` as a float array if it holds real numbers (float or int), else ValueError.
-
-    Strings, bytes, booleans, complex numbers, None, dicts and object arrays are rejected (no
-    silent ``float('0.5')``, no dropped imaginary part, no ``True`` read as 1).
-    """
-    bad = value is None or isinstance(value, str | bytes | bool | np.bool_ | dict)
-    arr = None
-    if not bad:
-        try:
-            arr = np.asarray(value)
-        except Exception:  # ragged nesting, objects whose __array__ raises, ...
-            bad = True
-        else:
-            bad = arr.dtype.kind not in _REAL_KINDS
-    if bad:
-        raise ValueError(f"{what} must be {expected}, got {_describe(value)}")
-    return arr.astype(float, copy=False)
-
-
-_REAL_KINDS = ("f", "i", "u")  # numpy dtype kinds of real numbers (bool "b" and complex "c" out)
-
-
-def _option_value(name: str, value: Any, n: int | None) -> Any:
-    """A reset option as a float (scalar env) or a float / (n,) array (vector env), or
-    ValueError naming the field (range checks are :func:`validate_entry`'s)."""
-    if type(value) is float:  # the usual case
-        return value
-    if n is None:
-        arr = _real_array(value, name, "a real number (or a size-1 array of one)")
-        if arr.size != 1:
-            raise ValueError(
-                f"{name} must be a real number (or a size-1 array of one), got shape {arr.shape}"
-            )
-        return float(arr.reshape(-1)[0])
-    expected = f"a real number or an array of shape ({n},) (one value per sub-env)"
-    arr = _real_array(value, name, expected)
-    if arr.size == 1:
-        return float(arr.reshape(-1)[0])
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must be {expected}, got shape {arr.shape}")
-    return arr
-
-
-_SCALAR_ACTION = "a real number (an array of shape (1,), as the action space; clipped to [-1, 1])"
-
-
-def _scalar_action(action: Any) -> float:
-    """The single env's action as a float in [-1, 1] (fast path for the usual (1,) array)."""
-    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
-        a = float(action[0])
-        if not math.isfinite(a):
-            raise ValueError(f"action must be finite, got {action!r}")
-        return min(max(a, -1.0), 1.0)
-    return float(_check_actions(action, None)[0])
-
-
-def _check_actions(action: Any, n: int | None) -> np.ndarray:
-    """Actions as a float array (n,) (1 for the scalar env), clipped; ValueError if ill-typed,
-    of the wrong size or not finite."""
-    expected = 1 if n is None else n
-    if n is None:
-        what, allowed = "action", _SCALAR_ACTION
-    else:
-        what = "actions"
-        allowed = f"real numbers, an array of shape ({n}, 1) (clipped to [-1, 1])"
-    if type(action) is np.ndarray and action.dtype.kind == "f":  # the usual case
-        a = action.astype(float, copy=False)
-    else:
-        a = _real_array(action, what, allowed)
-    if a.size != expected:
-        raise ValueError(
-            f"{what} must hold {expected} value(s) (shape {(expected, 1) if n else (1,)}), "
-            f"got shape {a.shape}"
-        )
-    a = a.reshape(expected)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} must be finite, got {action!r}")
-    return np.clip(a, -1.0, 1.0)
 
 
 class AeroassistEnv(gym.Env):
@@ -591,325 +382,55 @@ class AeroassistCruiseEnv(AeroassistEnv):
     current speed under the nominal model (what the vehicle knows on board).
 
     ## Rewards
-    Per step as the pull-up.  A cruise end that misses the condition (outside the tolerance,
-    or not level): -cruise_penalty_mps_per_km * |altitude error in km| / reward_scale_mps
-    (default 200 m/s per km); a success carries no penalty, so within the tolerance the return
-    is minus the velocity loss, the exact solver's objective.  Crash, skip-out and timeout:
-    -failure_penalty_mps / reward_scale_mps.
+    Per step as the pull-up.  A success carries no penalty, so its return is minus the
+    velocity loss, the exact solver's objective.  v1 (``"handoff"``): every miss is penalized by
+    ``cruise_miss_penalty_mps`` (100 m/s) per unit of distance from the hand-off set in the
+    normalized coordinates (|err| / tol_h, |gamma| / tol_g), capped at 20 units
+    (:func:`aeroassist_env.tasks.handoff_distance`), plus ``failure_penalty_mps`` (2000 m/s)
+    for crash, skip-out and timeout; all divided by ``reward_scale_mps``.  v0 (``"apex"``): a
+    cruise end that misses the condition costs ``cruise_penalty_mps_per_km`` (200 m/s) per km
+    of altitude error; crash, skip-out and timeout ``failure_penalty_mps``.
 
     ## Starting State
     Without options: h_i ~ U(70, 100) km, V_i ~ U(8800, 9200) m/s, gamma_i within +-0.005 rad
     of the line from -0.035 rad at 70 km to -0.065 rad at 100 km (the paper's Table 2 pairs).
-    Options as the pull-up, without ``exit_altitude_m``.
+    Options as the pull-up, without ``exit_altitude_m``.  An entry already inside the
+    hand-off set ends at the first step (success, zero loss).
 
     ## Episode End
-    Reason "cruise" (``cruise_stop="apex"``, the default): at the first crossing of gamma = 0,
-    in either direction, within ``cruise_altitude_tol_m`` (default 250 m) of the cruise
-    altitude implied by the speed (success), or else at the first downward crossing of
-    gamma = 0, the top of a climb, or on climbing ``cruise_overshoot_m`` (1 km) above the
-    cruise altitude (failures, scored).  The bottom of a dive below the cruise
-    altitude does not end the episode: from the paper's entries it lies 1.3-4.1 km low even
-    at eta = eta_max, so no policy could succeed there.  ``cruise_stop="first-upward"`` ends
-    at the first upward crossing instead.  Also terminated on crash or skip-out; truncated at
-    ``max_time_s``.  The final ``residuals`` hold ``cruise_condition_residual``
-    ((V/r - g/V) / ((1/2) rho V S C_L*/m) - 1), ``cruise_altitude_error_m``,
-    ``cruise_altitude_m`` (truth model) and ``final_eta``.
+    ``cruise_stop="handoff"`` (v1, the default): guidance until the state can be handed off to
+    an altitude-hold / max-L/D cruise controller.  Success (reason ``"cruise"``) at the first
+    instant |h - h_cr(V)| <= ``cruise_altitude_tol_m`` (500 m) and |gamma| <=
+    ``cruise_fpa_tol_rad`` (2e-3 rad), h_cr(V) the cruise altitude of the current speed by the
+    exact (22b) on the truth model; the entry is located inside the control step, also when the
+    state passes through a corner of the set within one step.  Why these defaults: 2e-3 rad is
+    about 1.5x the order-epsilon terminal angle 4 A1 eps / A2 = 1.3e-3 rad of the paper's laws,
+    and 500 m covers the 0.2-0.4 km offset between their approximate cruise condition (23) and
+    the exact (22b).  Misses: ``"apex"`` (the top of a climb outside the set) and
+    ``"overshoot"`` (climbing, or starting to climb, more than ``cruise_overshoot_m`` = 1 km
+    above h_cr).  ``cruise_stop="apex"`` (v0): reason ``"cruise"`` at the first gamma = 0
+    crossing within ``cruise_altitude_tol_m`` (250 m in v0) of h_cr (success), or at the top of
+    a climb / 1 km above h_cr (misses).  ``cruise_stop="first-upward"``: at the first upward
+    gamma = 0 crossing.  Also terminated on crash or skip-out; truncated at ``max_time_s``.
+    The final ``residuals`` hold ``cruise_condition_residual`` ((V/r - g/V) / ((1/2) rho V S
+    C_L*/m) - 1), ``cruise_altitude_error_m``, ``cruise_altitude_m`` (truth model),
+    ``fpa_rad``, ``final_eta`` and, v1, ``handoff_distance`` (0 on a success) and
+    ``handoff_boundary`` (``"altitude"`` or ``"fpa"``: the boundary crossed on entering the
+    set; ``"none"`` for a miss).
 
     ## Arguments
-    As :class:`AeroassistPullUpEnv` (``exit_altitude_m`` is ignored).
+    As :class:`AeroassistPullUpEnv` (``exit_altitude_m`` is ignored), plus
+    ``cruise_altitude_tol_m``, ``cruise_fpa_tol_rad``, ``cruise_overshoot_m``,
+    ``cruise_miss_penalty_mps``, ``cruise_stop`` (:class:`aeroassist_env.config.EnvConfig`).
 
     ## Version History
-    * v0: initial release (default stopping rule "apex").
+    * v1: the cruise as a hand-off task (``cruise_stop="handoff"``, 500 m / 2e-3 rad, misses
+      scored by their distance from the set).  Under v0 the paper's laws, which settle on the
+      max-L/D glide at gamma ~ +1.3e-3 rad and never null gamma, missed every Table 2 case and
+      ~98 % of random entries, scored where that glide crossed the +1 km overshoot surface.
+    * v0: initial release (stopping rule "apex", tolerance 250 m); still registered
+      (``gym.make("aeroassist_env:AeroassistCruise-v0")``) with those settings.
     """
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__("cruise", render_mode=render_mode, **kwargs)
-
-
-class AeroassistVectorEnv(VectorEnv):
-    """Native batched twin of :class:`AeroassistEnv`: numpy over the same physics function.
-
-    Gymnasium 1.x next-step autoreset: the step after an episode ends resets that sub-env
-    (its action is ignored, reward 0, flags False).  For the same entry conditions and actions
-    it gives the scalar env's trajectories.  ``reset(options=...)`` takes the scalar env's keys
-    with scalar or shape-``(num_envs,)`` values.  ``info`` holds arrays, with Gymnasium's
-    ``_key`` masks for the end-of-episode keys (flat, and ``residuals`` nested).
-
-    A dispersed truth: any float parameter of ``config.truth`` may be a 1-D array of length
-    ``num_envs`` (e.g. ``Vehicle(ld_max=np.array([...]))``), one value per sub-env, kept by the
-    sub-env across autoresets.  The nominal model stays scalar.
-    """
-
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-
-    def __init__(
-        self,
-        num_envs: int = 1,
-        task: str = "pullup",
-        render_mode: str | None = None,
-        config: EnvConfig | None = None,
-        atmosphere: str | None = None,
-        density_scale: float | None = None,
-        max_episode_steps: int | None = None,
-        **overrides: Any,
-    ) -> None:
-        if not (isinstance(num_envs, int) and num_envs >= 1):
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if render_mode is not None:
-            raise ValueError("the vector env does not render; use the scalar env")
-        self.config = make_config(task, config, atmosphere, density_scale, **overrides)
-        self.task = self.config.task
-        self.nominal_model = self.config.nominal
-        self.truth_model = self.config.truth_model
-        if self.nominal_model.batch_size is not None:
-            raise ValueError(
-                "EnvConfig.nominal must have scalar parameters (it is what guidance knows)"
-            )
-        if self.truth_model.batch_size not in (None, num_envs):
-            raise ValueError(
-                f"EnvConfig.truth parameter arrays must have length num_envs={num_envs}, "
-                f"got {self.truth_model.batch_size}"
-            )
-        self.num_envs = num_envs
-        self.render_mode = None
-        self.single_observation_space = _observation_space()
-        self.single_action_space = _action_space()
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.action_space = batch_space(self.single_action_space, num_envs)
-        self._dt = self.config.control_dt_s / self.config.rk4_substeps
-        self._v_max, self._h_lo, self._h_hi = _flyable_box(self.config, self._dt)
-        self._reason_codes = [REASON_CODE[r] for r in event_reasons(self.config)]
-        self._handoff = self.task == "cruise" and self.config.cruise_stop == "handoff"
-        z = np.zeros(num_envs)
-        self._state = (z.copy(), z.copy(), z.copy(), z.copy())
-        self._time_s = z.copy()
-        self._entry_velocity = z.copy()
-        self._exit_altitude = np.full(num_envs, np.nan)
-        self._target = np.full(num_envs, 70e3)
-        self._max_abs_eta = z.copy()
-        self._autoreset = np.zeros(num_envs, dtype=bool)
-        # Step limit as gym.make's TimeLimit would apply it (make_vec passes the spec's value).
-        self.max_episode_steps = max_episode_steps
-        self._steps = np.zeros(num_envs, dtype=int)
-        # Event values of the current states, carried from step to step (not recomputed).
-        self._events = tuple(np.zeros(num_envs) for _ in self._reason_codes)
-
-    def _target_altitude(self, v: np.ndarray, mask: np.ndarray, iterations: int) -> None:
-        if self.task == "pullup":
-            self._target = self._exit_altitude.copy()
-            return
-        h = cruise_altitude_m(v[mask], self.nominal_model, np, self._target[mask], iterations)
-        self._target[mask] = np.where(np.isfinite(h), h, self.config.floor_altitude_m)
-
-    def _reset_envs(self, mask: np.ndarray, options: dict[str, Any] | None) -> None:
-        n = int(mask.sum())
-        h, v, g, hf = _entry_from_options(self.config, options, self.np_random, n)
-        for comp, val in zip(self._state, (np.zeros(n), v, g, h), strict=True):
-            comp[mask] = val
-        self._time_s[mask] = 0.0
-        self._entry_velocity[mask] = v
-        self._exit_altitude[mask] = hf
-        self._max_abs_eta[mask] = 0.0
-        self._steps[mask] = 0
-        self._target[mask] = 70e3
-        self._target_altitude(self._state[1], mask, 8)
-        idx = np.flatnonzero(mask)
-        fresh = event_values(
-            tuple(x[idx] for x in self._state),
-            self.config,
-            self._exit_altitude[idx],
-            self.truth_model.take(idx),
-        )
-        for arr, val in zip(self._events, fresh, strict=True):
-            arr[idx] = val
-
-    def _obs(self) -> np.ndarray:
-        _, v, g, h = self._state
-        return encode_observation(h, v, g, self._target, self._time_s)
-
-    def _step_info(self, eta: np.ndarray) -> dict[str, Any]:
-        rng, v, g, h = self._state
-        info = {
-            "altitude_m": h.copy(),
-            "velocity_mps": v.copy(),
-            "fpa_rad": g.copy(),
-            "range_m": rng.copy(),
-            "time_s": self._time_s.copy(),
-            "eta": eta.copy(),
-        }
-        ones = np.ones(self.num_envs, dtype=bool)
-        info.update({f"_{k}": ones for k in list(info)})
-        return info
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
-        self._reset_envs(np.ones(self.num_envs, dtype=bool), options)
-        self._autoreset[:] = False
-        info = self._step_info(np.zeros(self.num_envs))
-        return self._obs(), info
-
-    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        n = self.num_envs
-        a = _check_actions(actions, n)
-        cfg, model = self.config, self.truth_model
-        eta = a * model.vehicle.eta_max
-        resetting = self._autoreset.copy()
-        eta = np.where(resetting, 0.0, eta)
-        v_before = self._state[1].copy()
-        running = ~resetting
-        reason = np.zeros(n, dtype=int)
-        state = self._state
-        ev_prev = self._events
-        if self._handoff:
-            # Entered (reset) inside the hand-off set: nothing to guide, hand off at once.
-            reason[running & (ev_prev[0] >= 0.0)] = REASON_CODE["cruise"]
-        for _ in range(cfg.rk4_substeps):
-            active = running & (reason == 0)
-            if not active.any():
-                break
-            with np.errstate(all="ignore"):  # a lane that breaks down ends below, quietly
-                new = rk4_step(state, eta, self._dt, model, np)
-                v1, h1 = new[1], new[3]
-                finite = (v1 > 0.0) & (v1 <= self._v_max) & (h1 >= self._h_lo)
-                finite &= (h1 <= self._h_hi) & np.isfinite(new[0] + new[2])
-            if not finite.all():
-                # Integration broke down (e.g. V -> 0; a non-finite state; or one no flight
-                # reaches, _flyable_box): "crash".  Those lanes keep their last state (events
-                # and the observation stay finite).
-                reason[active & ~finite] = REASON_CODE["crash"]
-                new = tuple(np.where(finite, x, s) for x, s in zip(new, state, strict=True))
-            ev_new = event_values(new, cfg, self._exit_altitude, model)
-            fired_any = np.zeros(n, dtype=bool)
-            for i in range(len(self._reason_codes)):
-                fired_any |= (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
-            graze = None  # per lane: a time in the step on the hand-off set (NaN: none)
-            if self._handoff:
-                near = active & finite & (ev_prev[0] < 0.0) & (ev_new[0] < 0.0)
-                near &= np.maximum(ev_prev[0], ev_new[0]) > -1.0
-                lanes = np.flatnonzero(near)
-                if lanes.size:
-                    tau_g = handoff_graze(
-                        tuple(x[lanes] for x in state),
-                        tuple(x[lanes] for x in new),
-                        eta[lanes],
-                        self._dt,
-                        cfg,
-                        model.take(lanes),
-                    )
-                    if np.isfinite(tau_g).any():
-                        graze = np.full(n, np.nan)
-                        graze[lanes] = tau_g
-                        fired_any |= np.isfinite(graze)
-            if active.all() and finite.all() and not fired_any.any():  # the common case
-                self._time_s += self._dt
-                state, ev_prev = new, ev_new
-                continue
-            best_tau = np.full(n, np.inf)
-            best_state = tuple(x.copy() for x in new)
-            for i, code in enumerate(self._reason_codes):
-                fired = active & finite & (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
-                dt_lane = np.full(n, self._dt)
-                if i == 0 and graze is not None:
-                    grazed = np.isfinite(graze)
-                    fired |= grazed
-                    dt_lane[grazed] = graze[grazed]
-                if not fired.any():
-                    continue
-                idx = np.flatnonzero(fired)
-
-                sub_model = model.take(idx)
-
-                def event(s: tuple, i: int = i, idx: np.ndarray = idx, m=sub_model) -> np.ndarray:
-                    return event_values(s, cfg, self._exit_altitude[idx], m)[i]
-
-                sub = tuple(x[idx] for x in state)
-                tau, located = locate_crossing(sub, eta[idx], dt_lane[idx], event, sub_model)
-                better = (tau < best_tau[idx]) & event_accepted(i, located, cfg, sub_model)
-                sel = idx[better]
-                best_tau[sel] = tau[better]
-                reason[sel] = code
-                for comp, loc in zip(best_state, located, strict=True):
-                    comp[sel] = loc[better]
-            stepped = active & finite
-            ended = np.isfinite(best_tau)
-            self._time_s += np.where(stepped, np.where(ended, best_tau, self._dt), 0.0)
-            state = tuple(np.where(stepped, b, s) for b, s in zip(best_state, state, strict=True))
-            ev_prev = tuple(np.where(stepped, e, p) for e, p in zip(ev_new, ev_prev, strict=True))
-        self._state = state
-        self._events = tuple(np.array(e, dtype=float) for e in ev_prev)  # writable copies
-        terminated = reason != 0
-        self._steps += running
-        out_of_time = self._time_s >= cfg.max_time_s - 1e-9
-        if self.max_episode_steps is not None:
-            out_of_time |= self._steps >= self.max_episode_steps
-        truncated = running & ~terminated & out_of_time
-        reason[truncated] = REASON_CODE["timeout"]
-        self._max_abs_eta = np.where(running, np.maximum(self._max_abs_eta, np.abs(eta)), 0.0)
-        self._target_altitude(state[1], running, _TARGET_ITERATIONS)
-        reward = np.where(running, -(v_before - state[1]) / cfg.reward_scale_mps, 0.0)
-        info = self._step_info(eta)
-        done = terminated | truncated
-        if done.any():
-            reward -= self._add_final_info(info, done, eta, reason) / cfg.reward_scale_mps
-        if resetting.any():
-            self._reset_envs(resetting, None)
-        self._autoreset = done
-        return self._obs(), reward, terminated, truncated, info
-
-    def _add_final_info(
-        self, info: dict[str, Any], done: np.ndarray, eta: np.ndarray, reason: np.ndarray
-    ) -> np.ndarray:
-        """Put the end-of-episode keys (masked by ``done``) into ``info``; return penalties."""
-        idx = np.flatnonzero(done)
-        scored = score_terminal(
-            tuple(x[idx] for x in self._state),
-            eta[idx],
-            reason[idx],
-            self.config,
-            self._entry_velocity[idx],
-            self._exit_altitude[idx],
-            self.truth_model.take(idx),
-        )
-        n = self.num_envs
-
-        def full(values: np.ndarray, fill: Any, dtype: Any) -> np.ndarray:
-            out = np.full(n, fill, dtype=dtype)
-            out[idx] = values
-            return out
-
-        info["velocity_loss_mps"] = full(scored.pop("velocity_loss_mps"), np.nan, float)
-        info["maneuver_time_s"] = full(self._time_s[idx], np.nan, float)
-        info["success"] = full(scored.pop("success"), False, bool)
-        info["reason"] = full(
-            np.array([REASONS[c] for c in reason[idx]], dtype=object), None, object
-        )
-        penalty = full(scored.pop("penalty_mps"), 0.0, float)
-        info["penalty_mps"] = penalty
-        info["max_abs_eta"] = full(self._max_abs_eta[idx], np.nan, float)
-        residuals = {
-            k: full(v, None, object) if v.dtype == object else full(v, np.nan, float)
-            for k, v in scored.items()
-        }
-        residuals.update({f"_{k}": done.copy() for k in scored})
-        info["residuals"] = residuals
-        for key in ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "penalty_mps"):
-            info[f"_{key}"] = done.copy()
-        info["_max_abs_eta"] = done.copy()
-        info["_residuals"] = done.copy()
-        return penalty
-
-
-class AeroassistPullUpVectorEnv(AeroassistVectorEnv):
-    """Vector twin of :class:`AeroassistPullUpEnv` (``gym.make_vec(..., "vector_entry_point")``)."""
-
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
-        super().__init__(num_envs, "pullup", render_mode=render_mode, **kwargs)
-
-
-class AeroassistCruiseVectorEnv(AeroassistVectorEnv):
-    """Vector twin of :class:`AeroassistCruiseEnv` (``gym.make_vec(..., "vector_entry_point")``)."""
-
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
-        super().__init__(num_envs, "cruise", render_mode=render_mode, **kwargs)

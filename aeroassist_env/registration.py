@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from aeroassist_env.tasks import CRUISE_V0_KWARGS
+from aeroassist_env.config import CRUISE_V0_KWARGS
 
 __all__ = ["ENV_ID", "ENV_IDS", "MAX_EPISODE_STEPS"]
 
@@ -33,7 +33,7 @@ for _id, (_cls, _kwargs) in _REGISTRY.items():  # import-time registration, idem
         register(
             id=_id,
             entry_point=f"aeroassist_env.env:{_cls}Env",
-            vector_entry_point=f"aeroassist_env.env:{_cls}VectorEnv",
+            vector_entry_point=f"aeroassist_env.vector_env:{_cls}VectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
             kwargs=_kwargs,
         )
