@@ -9,7 +9,9 @@ Command line (also ``aeroassist-eval``)::
 
 Modules (the paper's cases and the rollouts live in the env layer, :mod:`aeroassist_env.cases`
 and :mod:`aeroassist_env.rollout`, so that every layer may use them): :mod:`eval.suite`
-(per-policy evaluation with failure isolation), :mod:`eval.report` (results.json / Markdown /
-CSV / figures, atomic writes), :mod:`eval.schema` (the results.json contract),
-:mod:`eval.dispersion` (Monte Carlo).
+(per-policy evaluation with failure isolation), :mod:`eval.report` (results.json and the run's
+files), :mod:`eval.tables` (Markdown, CSV, terminal summary), :mod:`eval.figures` (Figs. 2-7
+analogues), :mod:`eval.atomic` (atomic files and whole-run directories), :mod:`eval.schema`
+(the results.json contract), :mod:`eval.dispersion` (Monte Carlo), :mod:`eval.envelope`
+(random envelope entries), :mod:`eval.reproduce` (the laws' Tables 1-2).
 """

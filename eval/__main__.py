@@ -14,8 +14,15 @@ unavailable ones are reported as missing), written to ``results/`` (or ``--out``
 arguments give a one-line error naming the argument and its allowed range (exit code 2);
 Ctrl-C gives one line and exit code 130.
 
+The env settings are flags generated from :class:`aeroassist_env.tasks.EnvConfig`: one per
+scalar field (``--control-dt-s``, ``--rk4-substeps``, ``--cruise-stop``, ``--max-time-s``, ...,
+named after the field; ``task`` is ``--task``), default the env's.  They are validated by
+constructing the EnvConfig, and the entry by :func:`aeroassist_env.tasks.validate_entry` with
+that configuration (their ValueError is the one-line error); the settings given reach the env
+and results.json (``env_kwargs``, ``env_config``).
+
 Each run is written into a temporary directory beside ``--out`` and swapped in at the end
-(:func:`eval.report.run_directory`): a reader sees the previous run or the new one, never a
+(:func:`eval.atomic.run_directory`): a reader sees the previous run or the new one, never a
 mix, and an interrupted run changes nothing.  ``--out`` must be a new or empty directory or
 one of eval's (it keeps the other runs' files: ``results/case/``, the dispersion files).
 """
@@ -23,9 +30,13 @@ one of eval's (it keeps the other runs' files: ``results/case/``, the dispersion
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import functools
+import inspect
 import io
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -38,27 +49,127 @@ from typing import Any, NoReturn
 __all__ = ["main", "build_parser"]
 
 PROG = "aeroassist-eval"
-_FPA_MAX = math.pi / 2
+
+# The entry flags, by the name validate_entry gives the value in its errors.
+_ENTRY_FLAGS = {
+    "entry_altitude_m": "--entry-altitude-km",
+    "entry_velocity_mps": "--entry-velocity-mps",
+    "entry_fpa_rad": "--entry-fpa-rad",
+    "exit_altitude_m": "--exit-altitude-km",
+}
+# EnvConfig fields with a flag of their own: the task (--task, per sub-command; the default
+# suite flies both).  Fields of other than scalar type get no generated flag: the models (the
+# truth atmosphere is --atmosphere), the envelope, the exit altitude (--exit-altitude-km).
+_OWN_FLAGS = ("task",)
+_SCALAR_TYPES = {"float": float, "int": int, "str": str}
 
 
-def _entry_limits() -> tuple[float, float, float]:
-    """(lowest, highest entry altitude [km], highest entry speed [m/s]) of the default env."""
-    from aeroassist_env.tasks import MAX_ENTRY_VELOCITY_MPS, EnvConfig
+@dataclasses.dataclass(frozen=True)
+class _EnvFlag:
+    """One env-setting flag, generated from an :class:`EnvConfig` field."""
 
-    cfg = EnvConfig()
-    return cfg.floor_altitude_m / 1e3, cfg.skip_altitude_m / 1e3, MAX_ENTRY_VELOCITY_MPS
+    field: str
+    kind: type
+    default: Any
+    choices: tuple[str, ...] | None
+    help: str
+
+    @property
+    def flag(self) -> str:
+        return "--" + self.field.replace("_", "-")
 
 
-def _cruise_stops() -> tuple[str, ...]:
-    try:
-        from aeroassist_env.tasks import CRUISE_STOPS
-    except ImportError:  # an env without selectable cruise stopping rules
-        return ()
-    return tuple(CRUISE_STOPS)
+@functools.lru_cache(maxsize=1)
+def _env_flags() -> tuple[_EnvFlag, ...]:
+    """The env-setting flags: every scalar (float, int, str) field of EnvConfig but
+    :data:`_OWN_FLAGS`, with its type, default, fixed set of values and docstring."""
+    from aeroassist_env.tasks import CRUISE_STOPS, EnvConfig
+
+    choices = {"cruise_stop": tuple(CRUISE_STOPS)}
+    docs = _attribute_docs(EnvConfig.__doc__ or "")
+    flags = []
+    for f in dataclasses.fields(EnvConfig):
+        # Annotations are strings under ``from __future__ import annotations``.
+        kind = _SCALAR_TYPES.get(
+            f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+        )
+        if kind is None or f.name in _OWN_FLAGS or not f.init:
+            continue
+        text = docs.get(f.name, f.name)
+        text = f"{text} (EnvConfig.{f.name} = {f.default!r})".replace("%", "%%")
+        flags.append(_EnvFlag(f.name, kind, f.default, choices.get(f.name), text))
+    return tuple(flags)
+
+
+def _attribute_docs(doc: str) -> dict[str, str]:
+    """First sentence of each entry of a numpydoc ``Attributes`` section (``name : type``
+    then the indented description), markup removed."""
+    entries: dict[str, list[str]] = {}
+    name = None
+    for line in inspect.cleandoc(doc).splitlines():
+        m = re.match(r"(\w+) : \S", line)
+        if m:
+            name = m.group(1)
+            entries[name] = []
+        elif name is not None and line.startswith(" "):
+            entries[name].append(line.strip())
+        elif line.strip():
+            name = None
+    out = {}
+    for key, lines in entries.items():
+        text = re.sub(r":\w+:`~?([^`]+)`", r"\1", " ".join(lines)).replace("``", "")
+        end = re.search(r"(?<!e\.g)(?<!i\.e)\.(\s|$)", text)
+        out[key] = text if end is None else text[: end.start() + 1]
+    return out
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
-    return {} if args.cruise_stop is None else {"cruise_stop": args.cruise_stop}
+    """The env settings given on the command line (EnvConfig fields; the rest: the env's)."""
+    kwargs = {}
+    for f in _env_flags():
+        value = getattr(args, f.field, None)
+        if value is not None:
+            kwargs[f.field] = value
+    return kwargs
+
+
+def _env_config(args: argparse.Namespace, task: str) -> Any:
+    """The EnvConfig of ``task`` with the settings given: constructing it validates them (its
+    ValueError names the field and its range: the error of that field's flag)."""
+    from aeroassist_env.tasks import EnvConfig
+
+    kwargs = _env_kwargs(args)
+    try:
+        return EnvConfig(task=task, **kwargs)
+    except ValueError as exc:
+        message = str(exc)
+        named = re.search(r"EnvConfig\.(\w+)", message)
+        flag = next((f.flag for f in _env_flags() if named and f.field == named.group(1)), None)
+        raise _UsageError(f"argument {flag}: {message}" if flag else message) from None
+
+
+def _validate_entry(
+    cfg: Any, h: float, v: float, g: float, exit_m: float | None, where: str | None = None
+) -> None:
+    """:func:`validate_entry` under ``cfg``; its ValueError as a usage error, on the entry flag
+    it names (``where`` None: the entry came from the flags) or on ``where``."""
+    from aeroassist_env.tasks import validate_entry
+
+    try:
+        validate_entry(cfg, h, v, g, exit_m)
+    except ValueError as exc:
+        message = str(exc)
+        if where is None:
+            flag = _ENTRY_FLAGS.get(message.split(" ", 1)[0])
+            where = None if flag is None else f"argument {flag}"
+        raise _UsageError(message if where is None else f"{where}: {message}") from None
+
+
+def _validate_case(cfg: Any, case: Any) -> None:
+    """A paper case's entry under the settings given (e.g. above --floor-altitude-m)."""
+    exit_m = case.exit_or_entry_altitude_m if case.task == "pullup" else None
+    h, v, g = case.entry_altitude_m, case.entry_velocity_mps, case.entry_fpa_rad
+    _validate_entry(cfg, h, v, g, exit_m, where=f"case {case.slug}")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -104,6 +215,41 @@ def _integer(name: str, lo: int, hi: int) -> Callable:
 
     parse.__name__ = name
     return parse
+
+
+def _float(name: str) -> Callable:
+    """A number (its range is the env's to check: EnvConfig, validate_entry)."""
+
+    def parse(text: str) -> float:
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+
+    parse.__name__ = name
+    return parse
+
+
+def _int(name: str) -> Callable:
+    """An integer (its range is the env's to check: EnvConfig)."""
+
+    def parse(text: str) -> int:
+        try:
+            return int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+
+    parse.__name__ = name
+    return parse
+
+
+class _NameList(tuple):
+    """``choices=`` of a comma-separated list flag: a list is in it when each name is."""
+
+    def __contains__(self, value: object) -> bool:
+        if isinstance(value, list):
+            return all(tuple.__contains__(self, v) for v in value)
+        return tuple.__contains__(self, value)
 
 
 def _policy_list(text: str) -> list[str]:
@@ -163,11 +309,15 @@ def _out_dir(text: str) -> Path:
 
 
 def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
+    from controllers.registry import POLICY_SPECS
+
     p.add_argument(
         "--policies",
         type=_policy_list,
+        choices=_NameList(POLICY_SPECS),
+        metavar="NAME[,NAME...]",
         default=None,
-        help="comma-separated policy names (default: all registered)",
+        help="comma-separated policy names, of: %(choices)s (default: all registered)",
     )
     p.add_argument(
         "--atmosphere",
@@ -178,36 +328,36 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
     p.add_argument(
         "--out", type=_out_dir, default=out_default, help="output directory (default: %(default)s)"
     )
-    p.add_argument(
-        "--cruise-stop",
-        choices=_cruise_stops(),
-        default=None,
-        help="the cruise env's stopping rule (default: the env's default)",
-    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    group = p.add_argument_group(
+        "env settings",
+        "fields of aeroassist_env.tasks.EnvConfig (default: the env's); checked by EnvConfig",
+    )
+    for f in _env_flags():
+        if f.choices is not None:
+            typed: dict[str, Any] = {"choices": f.choices}
+        elif f.kind is int:
+            typed = {"type": _int(f.flag[2:]), "metavar": "N"}
+        elif f.kind is float:
+            typed = {"type": _float(f.flag[2:]), "metavar": "X"}
+        else:
+            typed = {"metavar": "TEXT"}
+        group.add_argument(f.flag, dest=f.field, default=None, help=f.help, **typed)
 
 
 def _add_entry(p: argparse.ArgumentParser, required: bool) -> None:
-    h_lo_km, h_hi_km, v_max = _entry_limits()
-    p.add_argument("--task", choices=("pullup", "cruise"), required=True)
-    p.add_argument(
-        "--entry-altitude-km",
-        type=_number("entry-altitude-km", h_lo_km, h_hi_km, "km", True, True),
-        required=required,
-    )
-    p.add_argument(
-        "--entry-velocity-mps",
-        type=_number("entry-velocity-mps", 0.0, v_max, "m/s", True, False),
-        required=required,
-    )
-    p.add_argument(
-        "--entry-fpa-rad",
-        type=_number("entry-fpa-rad", -_FPA_MAX, _FPA_MAX, "rad", True, True),
-        required=required,
-    )
+    from aeroassist_env.tasks import TASKS
+
+    p.add_argument("--task", choices=TASKS, required=True)
+    for flag, what in (
+        ("--entry-altitude-km", "entry altitude h_i [km]"),
+        ("--entry-velocity-mps", "entry speed V_i [m/s]"),
+        ("--entry-fpa-rad", "entry flight-path angle gamma_i [rad]"),
+    ):
+        p.add_argument(flag, type=_float(flag[2:]), required=required, help=what)
     p.add_argument(
         "--exit-altitude-km",
-        type=_number("exit-altitude-km", h_lo_km, h_hi_km, "km", True, True),
+        type=_float("exit-altitude-km"),
         default=None,
         help="pull-up exit altitude (default: the entry altitude)",
     )
@@ -216,6 +366,8 @@ def _add_entry(p: argparse.ArgumentParser, required: bool) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The CLI's argument parser (sub-commands ``case`` and ``dispersion``)."""
+    from aeroassist_env.cases import PAPER_CASES
+
     parser = _Parser(
         prog=PROG,
         description="Compare the guidance policies on the paper's cases (default), on any "
@@ -223,7 +375,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_common(parser, "results")
     parser.add_argument(
-        "--cases", type=_case_list, default=None, help="subset of the paper cases (default: all 8)"
+        "--cases",
+        type=_case_list,
+        choices=_NameList(c.slug for c in PAPER_CASES),
+        metavar="CASE[,CASE...]",
+        default=None,
+        help="comma-separated subset of the paper cases, of: %(choices)s (default: all 8)",
     )
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
 
@@ -270,19 +427,23 @@ def _print(text: str) -> None:
 
 def _check_out(args: argparse.Namespace) -> None:
     """Before any work: may the run replace ``--out``?  (OutDirError: one line, exit 2.)"""
-    from eval.report import check_out_dir
+    from eval.atomic import check_out_dir
 
     check_out_dir(args.out)
 
 
 def _run_default(args: argparse.Namespace) -> int:
     from aeroassist_env.cases import PAPER_CASES
-    from eval.report import terminal_summary, write_report
+    from eval.report import write_report
     from eval.suite import run_suite
-
-    _check_out(args)
+    from eval.tables import terminal_summary
 
     cases = PAPER_CASES if args.cases is None else [c for c in PAPER_CASES if c.slug in args.cases]
+    configs = {task: _env_config(args, task) for task in dict.fromkeys(c.task for c in cases)}
+    for c in cases:
+        _validate_case(configs[c.task], c)
+    _check_out(args)
+
     t0 = time.perf_counter()
     runs = run_suite(
         cases,
@@ -312,13 +473,9 @@ def _entry_case(args: argparse.Namespace) -> Any:
     if args.task == "pullup":
         exit_km = args.entry_altitude_km if args.exit_altitude_km is None else args.exit_altitude_km
         exit_m = exit_km * 1e3
-    from aeroassist_env.tasks import EnvConfig, validate_entry
-
     h, v, g = args.entry_altitude_km * 1e3, args.entry_velocity_mps, args.entry_fpa_rad
-    try:
-        validate_entry(EnvConfig(task=args.task), h, v, g, exit_m)
-    except ValueError as exc:  # the parser checks the same ranges; keep the env's word final
-        raise _UsageError(str(exc)) from None
+    # validate_entry under the settings given (e.g. --floor-altitude-m) is the one range check.
+    _validate_entry(_env_config(args, args.task), h, v, g, exit_m)
     return Case(args.task, h, v, g, exit_m)
 
 
@@ -328,15 +485,10 @@ class _UsageError(Exception):
 
 def _run_case(args: argparse.Namespace) -> int:
     from aeroassist_env.cases import PAPER_CASES
-    from eval.report import (
-        atomic_write_text,
-        json_dumps,
-        markdown_table,
-        results_document,
-        terminal_summary,
-        write_report,
-    )
+    from eval.atomic import atomic_write_text, json_dumps
+    from eval.report import results_document, write_report
     from eval.suite import run_suite
+    from eval.tables import markdown_table, terminal_summary
 
     case = _entry_case(args)
     _check_out(args)
@@ -372,14 +524,14 @@ def _run_case(args: argparse.Namespace) -> int:
 
 def _run_dispersion(args: argparse.Namespace) -> int:
     from aeroassist_env.cases import Case
-    from eval.dispersion import Sigmas, default_case, run_dispersion, summary_text, write_histogram
-    from eval.report import (
+    from eval.atomic import (
         atomic_write_bytes,
         atomic_write_text,
         json_dumps,
         run_directory,
         to_jsonable,
     )
+    from eval.dispersion import Sigmas, default_case, run_dispersion, summary_text, write_histogram
     from eval.schema import DISPERSION_SCHEMA, validate
 
     given = [args.entry_altitude_km, args.entry_velocity_mps, args.entry_fpa_rad]
@@ -389,6 +541,7 @@ def _run_dispersion(args: argparse.Namespace) -> int:
                 "argument --exit-altitude-km: needs --entry-altitude-km/-velocity-mps/-fpa-rad"
             )
         case = default_case(args.task)
+        _validate_case(_env_config(args, args.task), case)
     elif any(v is None for v in given):
         raise _UsageError(
             "arguments --entry-altitude-km, --entry-velocity-mps, --entry-fpa-rad: give all "
@@ -428,7 +581,7 @@ def _run_dispersion(args: argparse.Namespace) -> int:
 
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
-    # One run, swapped in whole (eval.report.run_directory): json, histogram and samples.
+    # One run, swapped in whole (eval.atomic.run_directory): json, histogram and samples.
     with run_directory(out, stem) as stage:
         if json_inside:
             atomic_write_text(stage / json_path.name, json_dumps(doc))
@@ -453,13 +606,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(argv)
     except KeyboardInterrupt:
         # Ctrl-C: one line, no traceback.  A run is swapped into its output directory whole
-        # at the end (eval.report.run_directory), so an unfinished one changed nothing there.
+        # at the end (eval.atomic.run_directory), so an unfinished one changed nothing there.
         sys.stderr.write(f"{PROG}: interrupted; an unfinished run leaves its output as it was\n")
         return 130
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    from eval.report import OutDirError
+    from eval.atomic import OutDirError
 
     parser = build_parser()
     args = parser.parse_args(argv)

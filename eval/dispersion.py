@@ -356,7 +356,7 @@ def write_histogram(summary: dict[str, Any], arrays: dict[str, np.ndarray], path
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from eval.report import atomic_savefig
+    from eval.atomic import atomic_savefig
 
     fig = Figure(figsize=(7.0, 4.5))
     FigureCanvasAgg(fig)

@@ -25,8 +25,8 @@ from aeroassist_env.cases import random_entries
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import run_batch
 from aeroassist_env.tasks import TASKS
+from eval.atomic import atomic_write_text, json_dumps
 from eval.dispersion import _policy_summary
-from eval.report import atomic_write_text, json_dumps
 from eval.suite import env_settings, package_version, registry_factories
 
 __all__ = ["run_envelope", "main"]

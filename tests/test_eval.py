@@ -21,7 +21,8 @@ from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import run_episode
 from controllers.registry import POLICY_SPECS, PolicyUnavailable
 from eval.__main__ import main
-from eval.report import atomic_write_text, write_report
+from eval.atomic import atomic_write_text
+from eval.report import write_report
 from eval.schema import RESULTS_SCHEMA, SchemaError, validate
 from eval.suite import registry_factories, run_suite
 
@@ -296,12 +297,12 @@ CASE_ARGS = ["case", "--task", "pullup", "--entry-velocity-mps", "8200", "--entr
         (["case", "--task", "orbit"], "--task"),
         (
             [*CASE_ARGS, "--entry-altitude-km", "500"],
-            "--entry-altitude-km: must be a number in (40, 130) km",
+            "--entry-altitude-km: entry_altitude_m must be in (40000, 130000)",
         ),
         ([*CASE_ARGS, "--entry-altitude-km", "nan"], "--entry-altitude-km"),
         (
             [*CASE_ARGS, "--entry-altitude-km", "90", "--exit-altitude-km", "20"],
-            "--exit-altitude-km: must be",
+            "--exit-altitude-km: exit_altitude_m must be in (40000, 130000)",
         ),
         ([*CASE_ARGS, "--entry-altitude-km", "90", "--policies", "zero,nope"], "allowed: zero"),
         ([*CASE_ARGS, "--entry-altitude-km", "90", "--atmosphere", "mars"], "--atmosphere"),
@@ -334,7 +335,7 @@ CASE_ARGS = ["case", "--task", "pullup", "--entry-velocity-mps", "8200", "--entr
                 "--entry-fpa-rad",
                 "0",
             ],
-            "--entry-velocity-mps: must be a number in (0, 15000] m/s",
+            "--entry-velocity-mps: entry_velocity_mps must be in (0, 15000]",
         ),
         (
             [
@@ -348,7 +349,7 @@ CASE_ARGS = ["case", "--task", "pullup", "--entry-velocity-mps", "8200", "--entr
                 "--entry-fpa-rad",
                 "2",
             ],
-            "--entry-fpa-rad: must be a number in (-1.5708, 1.5708) rad",
+            "--entry-fpa-rad: entry_fpa_rad must be in (-1.5708, 1.5708)",
         ),
         (
             ["dispersion", "--task", "pullup", "--n", "0", "--seed", "1"],
@@ -380,9 +381,36 @@ CASE_ARGS = ["case", "--task", "pullup", "--entry-velocity-mps", "8200", "--entr
         (["--out", __file__], "--out: must be a directory"),
         (["--frobnicate"], "unrecognized arguments"),
         (["--cruise-stop", "never"], "--cruise-stop"),
+        # Env-setting flags generated from EnvConfig: the range is EnvConfig's (its message).
+        (
+            [*CASE_ARGS, "--entry-altitude-km", "90", "--cruise-fpa-tol-rad", "0.9"],
+            "--cruise-fpa-tol-rad: EnvConfig.cruise_fpa_tol_rad must be a finite number in",
+        ),
+        (["--rk4-substeps", "0"], "--rk4-substeps: EnvConfig.rk4_substeps must be an integer in"),
+        (["--rk4-substeps", "1.5"], "--rk4-substeps: must be an integer, got '1.5'"),
+        (["--max-time-s", "x"], "--max-time-s: must be a number, got 'x'"),
+        (
+            ["dispersion", "--task", "cruise", "--n", "5", "--seed", "1", "--max-time-s", "-1"],
+            "--max-time-s: EnvConfig.max_time_s must be a finite number in",
+        ),
+        (["--control-dt-s", "2"], "--control-dt-s: EnvConfig.control_dt_s / rk4_substeps"),
+        # The entry is checked by validate_entry under the settings given.
+        (
+            [*CASE_ARGS, "--entry-altitude-km", "90", "--floor-altitude-m", "95000"],
+            "--entry-altitude-km: entry_altitude_m must be in (95000, 130000)",
+        ),
+        (["--floor-altitude-m", "75000"], "case pullup_70km: entry_altitude_m must be in (75000"),
     ],
 )
-def test_invalid_arguments_one_line_error(argv, needle, capsys):
+def test_invalid_arguments_one_line_error(argv, needle, capsys, monkeypatch):
+    import eval.dispersion
+    import eval.suite
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("invalid arguments must be refused before any work")
+
+    monkeypatch.setattr(eval.suite, "run_suite", must_not_run)
+    monkeypatch.setattr(eval.dispersion, "run_dispersion", must_not_run)
     try:
         rc = main(argv)
     except SystemExit as exc:
@@ -411,3 +439,41 @@ def test_env_kwargs_reach_the_env_and_the_results(tmp_path):
         assert run.as_json()["cruise_stop"] == stop
         write_report([run], tmp_path / stop)
         assert f"cruise_stop={stop}" in (tmp_path / stop / "table2.md").read_text()
+
+
+def test_env_flags_are_generated_from_envconfig(capsys):
+    import dataclasses
+
+    from aeroassist_env.tasks import EnvConfig
+
+    scalar = [
+        f.name
+        for f in dataclasses.fields(EnvConfig)
+        if f.type in ("float", "int", "str") and f.name != "task"
+    ]
+    assert {"control_dt_s", "rk4_substeps", "cruise_stop", "cruise_overshoot_m"} <= set(scalar)
+    for argv in (["--help"], ["case", "--help"], ["dispersion", "--help"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 0
+        text = capsys.readouterr().out
+        for name in scalar:
+            assert "--" + name.replace("_", "-") in text, (argv, name)
+        assert "{handoff,apex,first-upward}" in text
+
+
+def test_generated_env_flags_reach_the_results(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["case", "--task", "cruise", "--entry-altitude-km", "75", "--entry-velocity-mps"]
+    argv += ["8900", "--entry-fpa-rad", "-0.04", "--policies", "zero", "--quiet"]
+    argv += ["--cruise-fpa-tol-rad", "0.003", "--rk4-substeps", "2", "--out", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    doc = json.loads((out / "results.json").read_text())
+    validate(doc, RESULTS_SCHEMA)
+    (case,) = doc["cases"]
+    assert case["env_kwargs"] == {"cruise_fpa_tol_rad": 0.003, "rk4_substeps": 2}
+    assert case["env_config"]["cruise_fpa_tol_rad"] == 0.003
+    assert case["env_config"]["rk4_substeps"] == 2
+    assert case["env_config"]["cruise_altitude_tol_m"] == 500.0  # not given: the env's default
+    assert "|gamma| <= 0.003 rad" in (out / "table2.md").read_text()

@@ -18,16 +18,15 @@ import numpy as np
 import pytest
 
 from aeroassist_env import EnvConfig, ExponentialAtmosphere, Model, Vehicle
-from aeroassist_env.env import (
-    AeroassistCruiseEnv,
+from aeroassist_env.config import MAX_RK4_STEP_S, EntryEnvelope
+from aeroassist_env.env import AeroassistCruiseEnv, AeroassistEnv, AeroassistPullUpEnv
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.tasks import REASONS
+from aeroassist_env.vector_env import (
     AeroassistCruiseVectorEnv,
-    AeroassistEnv,
-    AeroassistPullUpEnv,
     AeroassistPullUpVectorEnv,
     AeroassistVectorEnv,
 )
-from aeroassist_env.registration import ENV_ID
-from aeroassist_env.tasks import MAX_RK4_STEP_S, REASONS, EntryEnvelope
 
 PULLUP, CRUISE = ENV_ID["pullup"], ENV_ID["cruise"]
 PAPER_PULLUP = {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
@@ -355,25 +354,27 @@ def _snapshot(path: Path) -> dict[str, bytes]:
 
 
 def test_interrupted_run_leaves_the_previous_run_intact(tmp_path, two_runs, monkeypatch):
-    import eval.report as report
+    import eval.figures as figures
+    from eval.report import write_report
 
     out = tmp_path / "out"
-    report.write_report(two_runs[0], out, all_figures=True)
+    write_report(two_runs[0], out, all_figures=True)
     before = _snapshot(out)
     assert len([n for n in before if n.endswith(".png")]) == 3
 
     def interrupted(*args, **kwargs):  # after results.json and the tables, before the figures
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(report, "atomic_savefig", interrupted)
+    monkeypatch.setattr(figures, "atomic_savefig", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        report.write_report(two_runs[1], out, all_figures=True)
+        write_report(two_runs[1], out, all_figures=True)
     assert _snapshot(out) == before  # no new table beside old figures
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary left
 
 
 def test_a_new_run_replaces_the_previous_one_and_keeps_other_runs(tmp_path, two_runs):
-    from eval.report import RUN_MANIFEST, write_report
+    from eval.atomic import RUN_MANIFEST
+    from eval.report import write_report
 
     out = tmp_path / "res"
     write_report(two_runs[0], out, all_figures=True)
@@ -399,7 +400,8 @@ def test_a_new_run_replaces_the_previous_one_and_keeps_other_runs(tmp_path, two_
 
 
 def test_a_directory_with_the_users_files_is_refused(tmp_path, two_runs):
-    from eval.report import OutDirError, write_report
+    from eval.atomic import OutDirError
+    from eval.report import write_report
 
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(OutDirError, match="did not write"):
