@@ -8,19 +8,69 @@ Every policy, classical or learned, offers::
 ``(1,)`` or ``(n, 1)`` (float32 in [-1, 1]), so ``stable_baselines3.common.evaluation.
 evaluate_policy`` and the eval suite treat all policies alike.  Classical laws read only the
 observation (through :func:`aeroassist_env.decode_observation`) and the *nominal* model.
+
+The laws' maths is written once, on an array namespace ``xp`` as :func:`aeroassist_env.dynamics.
+eom` is: ``numpy`` for a batch, :data:`floats` (``math`` plus the few array names the laws
+use) for one observation.  :class:`FloatPathPolicy` routes a single observation through the
+float path (no array overhead) and a batch through the numpy path of the same functions.
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from types import SimpleNamespace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from aeroassist_env.observation import ObservedState, decode_observation
-from aeroassist_env.params import Model
+from aeroassist_env.observation import (
+    ALTITUDE_REF_M,
+    ALTITUDE_SCALE_M,
+    FPA_SCALE_RAD,
+    TIME_SCALE_S,
+    VELOCITY_REF_MPS,
+    VELOCITY_SCALE_MPS,
+    ObservedState,
+    decode_observation,
+)
+from aeroassist_env.params import Model, nondimensional
 
-__all__ = ["Policy", "GuidancePolicy", "env_nominal", "build_task_policy"]
+__all__ = [
+    "Policy",
+    "GuidancePolicy",
+    "FloatPathPolicy",
+    "env_nominal",
+    "build_task_policy",
+    "floats",
+    "fast_decode",
+]
+
+
+def _where(cond: bool, a: Any, b: Any) -> Any:
+    return a if cond else b
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+floats = SimpleNamespace(
+    exp=math.exp,
+    log=math.log,
+    sqrt=math.sqrt,
+    isfinite=math.isfinite,
+    any=any,
+    abs=abs,
+    sign=_sign,
+    where=_where,
+    minimum=min,
+    maximum=max,
+)
+"""The ``xp`` of Python floats: :mod:`math` plus the numpy names the laws use (``any``, ``abs``,
+``sign``, ``where``, ``minimum``, ``maximum``).  ``xp=floats`` evaluates a law on one state
+(the single-observation path), ``xp=numpy`` on a batch; ``where`` evaluates both branches in
+either case, so each branch is written to be safe where it is not selected."""
 
 
 @runtime_checkable
@@ -122,3 +172,55 @@ class GuidancePolicy(ABC):
         eta = np.where(np.isfinite(eta), eta, 0.0)
         action = np.clip(eta / self.eta_max, -1.0, 1.0).astype(np.float32).reshape(-1, 1)
         return (action[0] if single else action), state
+
+
+def fast_decode(obs: Any) -> tuple[float, float, float, float, float]:
+    """Single observation (5,) -> (h, V, gamma, h_target, t) as Python floats.
+
+    Same affine map as :func:`aeroassist_env.decode_observation` (its public constants),
+    without numpy scalar overhead; ``tests/test_zero_order.py`` checks the two agree.
+    """
+    o0, o1, o2, o3, o4 = (float(x) for x in obs)
+    return (
+        o0 * ALTITUDE_SCALE_M + ALTITUDE_REF_M,
+        o1 * VELOCITY_SCALE_MPS + VELOCITY_REF_MPS,
+        o2 * FPA_SCALE_RAD,
+        o3 * ALTITUDE_SCALE_M + ALTITUDE_REF_M,
+        o4 * TIME_SCALE_S,
+    )
+
+
+class FloatPathPolicy(GuidancePolicy):
+    """GuidancePolicy whose single observation takes a Python-float path: :meth:`predict` of one
+    observation calls :meth:`command_scalar` (floats; the laws evaluate their maths with
+    ``xp=floats``), a batch calls :meth:`command` (arrays, ``xp=numpy``)."""
+
+    def __init__(self, task: str, nominal: Model) -> None:
+        super().__init__(task, nominal)
+        self.nd = nondimensional(nominal)
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        """eta for one state (floats); default: the vectorized :meth:`command`."""
+        obs = ObservedState(*(np.array([x]) for x in (h, v, gamma, h_t, 0.0)))
+        return float(self.command(obs, np.array([new]))[0])
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        if isinstance(observation, np.ndarray) and observation.shape == (5,):
+            if not np.isfinite(observation).all():
+                raise ValueError("observation contains non-finite values")
+            h, v, gamma, h_t, t = fast_decode(observation)
+            new = t <= 0.0 or (
+                episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0])
+            )
+            eta = self.command_scalar(h, v, gamma, h_t, new)
+            if not (eta == eta):  # NaN guard, as the base class
+                eta = 0.0
+            a = min(max(eta / self.eta_max, -1.0), 1.0)
+            return np.array([a], dtype=np.float32), state
+        return super().predict(observation, state, episode_start, deterministic)

@@ -12,7 +12,11 @@ implicit-function theorem on (18) / (29) and the dependence of eta0 and lambda_0
 this is (36) (the boundary term r1(z_f) dz_f/dx is the derivative of the upper limit).
 ``tests/test_first_order.py`` checks lambda_1 against finite differences of P1.
 
-Implementation notes and deviations (each tested):
+Each function is generic over ``xp`` (``numpy``: a batch, all nodes at once;
+:data:`controllers.base.floats`: one observation, a loop over the nodes of the same integrand
+:func:`_integrand`), so both ``predict`` paths run one copy of the maths; no separate scalar
+kernel is kept (measured: the float evaluation is within the 100 us single-call target, see
+:class:`_FirstOrder`).  Implementation notes and deviations (each tested):
 
 * Quadrature: Gauss-Legendre with :data:`N_NODES` = 16 nodes in a variable graded into the end
   layers of 1/delta0 (:func:`_mapped_nodes`).  Convergence study (``eval/reproduce.py``,
@@ -43,14 +47,13 @@ Implementation notes and deviations (each tested):
 from __future__ import annotations
 
 import math
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 
 from aeroassist_env.observation import ObservedState
 from aeroassist_env.params import Model, NonDimensional
-from controllers.base import GuidancePolicy, build_task_policy
+from controllers.base import GuidancePolicy, build_task_policy, floats
 from controllers.zero_order import (
     SWITCH_K,
     ZeroOrderCruise,
@@ -68,7 +71,10 @@ __all__ = [
     "first_order_quadrature",
     "pullup_first_order",
     "cruise_first_order",
+    "pullup_setup",
+    "cruise_setup",
     "eta1_nonsingular",
+    "first_order_eta",
     "FirstOrderPullUp",
     "FirstOrderCruise",
     "make_policy",
@@ -86,16 +92,11 @@ def gauss_legendre_unit(n: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
-def _mapped_nodes(
-    g: np.ndarray,
-    d: np.ndarray,
-    z: np.ndarray,
-    e0: np.ndarray,
-    eta_f: float,
-    A2: float,
-    nodes: tuple,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Quadrature nodes/weights in s = z/z_f on [0, 1], graded into the end layers of 1/delta0.
+def _node_map(
+    g: Any, d: Any, z: Any, e0: Any, eta_f: float, A2: float, xp: Any
+) -> tuple[Any, Any, Any, Any, Any]:
+    """Per state, the map of the rule's nodes into s = z/z_f on [0, 1], graded into the end
+    layers of 1/delta0: (l0, l1 + 1, p0, p1 - p0, (p1 - p0) / (1 + l0 + l1)).
 
     The integrand of (35) carries 1/delta0(z), and delta0 grows by up to 400x from the ends of
     the arc to its lowest point: near an end 1/delta0 ~ 1/(l + |s - s_end|), with a layer
@@ -106,27 +107,76 @@ def _mapped_nodes(
     The layer widths are treated as constants (the rule is exact in the limit, so lambda_1 is
     the quadrature of the derivative, not the derivative of the rule).
     """
-    t_hat, w_hat = nodes
     b = eta_f - e0
     g1 = g + A2 * z * (e0 + 0.5 * b)  # gamma0 and delta0 at s = 1
     d1 = d - g * z - A2 * z * z * (0.5 * e0 + b / 6.0)
     # delta0' = -gamma0 z_f, delta0'' = -A2 eta z_f^2 (per unit s): l = delta0 / (|delta0'|
     # + sqrt(delta0 |delta0''| / 2)) covers a linear end (l = delta/|delta'|) and a quadratic
     # one (the cruise ends at the bottom of delta0 with gamma_f = 0: l = sqrt(2 delta/delta'')).
-    l0 = np.abs(d) / (np.abs(g) * z + np.sqrt(0.5 * np.abs(d * A2 * e0) * z * z) + 1e-300)
-    l1 = np.abs(d1) / (np.abs(g1) * z + np.sqrt(0.5 * np.abs(d1 * A2 * eta_f) * z * z) + 1e-300)
-    l0 = np.clip(l0, 1e-9, 1e3)
-    l1 = np.clip(l1, 1e-9, 1e3)
-    p0 = np.log(l0 / (l1 + 1.0))
-    p1 = np.log((l0 + 1.0) / l1)
-    e = np.exp(p0 + (p1 - p0) * t_hat[:, None])
-    s = ((l1 + 1.0) * e - l0) / (1.0 + e)
-    w = w_hat[:, None] * ((p1 - p0) / (1.0 + l0 + l1)) * (l0 + s) * (l1 + 1.0 - s)
-    return s, w
+    abs_, sqrt = xp.abs, xp.sqrt
+    l0 = abs_(d) / (abs_(g) * z + sqrt(0.5 * abs_(d * A2 * e0) * z * z) + 1e-300)
+    l1 = abs_(d1) / (abs_(g1) * z + sqrt(0.5 * abs_(d1 * A2 * eta_f) * z * z) + 1e-300)
+    l0 = xp.minimum(xp.maximum(l0, 1e-9), 1e3)
+    l1 = xp.minimum(xp.maximum(l1, 1e-9), 1e3)
+    p0 = xp.log(l0 / (l1 + 1.0))
+    dp = xp.log((l0 + 1.0) / l1) - p0
+    return l0, l1 + 1.0, p0, dp, dp / (1.0 + l0 + l1)
+
+
+def _integrand(t: Any, wt: Any, st: tuple, xp: Any) -> tuple[Any, ...]:
+    """At the rule's node t (weight wt): r w of (35), delta0, and w B_k for the per-state
+    parameters k = u, gamma, delta, z_f, eta0, lambda_0u (forward mode, reorganized).
+
+    ``st`` = (u, gamma, delta, z_f, eta0, lambda_0u, eta_f - eta0, *node map, A1, A2, 2A1/A2).
+    Floats (one node) or arrays (nodes x states).  Derivative of r along direction j:
+    sum_k t_jk B_k, with, for G = g0 + c eta (c = 2 A1/A2):
+      d u0 = t_u - A1 (t_z sw3 + z_f t_e q3),  q3 = d sw3/d eta0
+      d g0 = t_g + A2 (t_z w1 + z_f t_e q1),   d d0 = t_d - s (t_g z_f + g t_z) - A2 (...)
+      d num = -E d g0 + 2 E G d u0 + c (1 - E)(1 - s) t_e ;  d r = (d num L + num d L - r d d0)/d0
+    """
+    u, g, d, z, e0, L, b, l0, la, p0, dp, jac, A1, A2, c = st
+    e = xp.exp(p0 + dp * t)
+    s = (la * e - l0) / (1.0 + e)
+    w = wt * jac * (l0 + s) * (la - s)
+    # Horner forms in s (per-state coefficients): fewest array operations.
+    w1 = s * (e0 + (0.5 * b) * s)  # int_0^s eta ds'
+    w2 = (s * s) * (0.5 * e0 + (b / 6.0) * s)  # int_0^s w1 ds'
+    sw3 = s * ((1.0 + e0 * e0) + s * (e0 * b + (b * b / 3.0) * s))  # int_0^s (1 + eta^2) ds'
+    g0 = g + (A2 * z) * w1
+    d0 = d - (g * z) * s - (A2 * z * z) * w2
+    E = xp.exp((2.0 * A1 * z) * sw3 - 2.0 * u)  # e^{-2 u0}
+    ceta = c * e0 + (c * b) * s  # c eta
+    G = g0 + ceta
+    num = ceta - E * G  # c eta (1 - E) - g0 E
+    inv = 1.0 / xp.where(d0 > 0.0, d0, 1.0)
+    W = w * inv
+    LW = L * W
+    R = num * LW  # r w
+    ELW = E * LW
+    GE2 = 2.0 * G * ELW
+    Ri = R * inv
+    q1 = s * (1.0 - 0.5 * s)
+    q2 = (s * s) * (0.5 - s / 6.0)
+    q3 = s * (2.0 * e0 + s * ((b - e0) - (2.0 / 3.0) * b * s))
+    return (
+        R,
+        d0,
+        GE2,  # u
+        z * (Ri * s) - ELW,  # gamma
+        -Ri,  # delta
+        Ri * (g * s + (2.0 * A2 * z) * w2) - A2 * (ELW * w1) - A1 * (GE2 * sw3),  # z_f
+        Ri * ((A2 * z * z) * q2)
+        - (A2 * z) * (ELW * q1)
+        - (A1 * z) * (GE2 * q3)
+        + (c * LW) * ((1.0 - E) * (1.0 - s)),  # eta0
+        num * W,  # lambda_0u
+    )
 
 
 CHUNK_ROWS = 256
 """Batch rows per pass of the quadrature kernel: (256, 16) float64 temporaries stay in cache."""
+
+_KEYS = ("u", "gamma", "delta", "zf", "eta0", "lam_u")
 
 
 def first_order_quadrature(
@@ -139,98 +189,82 @@ def first_order_quadrature(
     lam_u: Any,
     tangents: dict[str, Any],
     nd: NonDimensional,
-    nodes: tuple[np.ndarray, np.ndarray],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    nodes: tuple[Any, Any],
+    xp: Any = np,
+) -> tuple[Any, list[Any], Any]:
     """P1 of eq. (35) and its derivatives along given tangent directions.
 
     Parameters
     ----------
-    u, gamma, delta, zf, eta0, lam_u : arrays (n,)
+    u, gamma, delta, zf, eta0, lam_u : floats or arrays (n,)
         Current state, tracked z_f, zero-order eta0 (on the root) and lambda_0u.
     eta_f : float
         Zero-order terminal control: 0 (pull-up) or -1 (cruise).
     tangents : dict
-        Arrays (k, n): derivatives of ``u, gamma, delta, zf, eta0, lam_u`` along k directions
-        in state space (keys ``"u", "gamma", "delta", "zf", "eta0", "lam_u"``).
-    nodes : (s, w)
-        Quadrature nodes and weights on [0, 1].
+        Per key ``"u", "gamma", "delta", "zf", "eta0", "lam_u"``, a sequence over k
+        directions of the derivatives of that parameter (floats or arrays (n,)).
+    nodes : (t, w)
+        Gauss-Legendre nodes and weights on [0, 1].
+    xp : module
+        ``numpy`` (arrays: all nodes at once, in chunks of :data:`CHUNK_ROWS` states) or
+        :data:`controllers.base.floats` (one state: a loop over the nodes).
 
     Returns
     -------
-    P1 : array (n,)
-    dP1 : array (k, n)
+    P1 : float or array (n,)
+    dP1 : list of k floats or arrays (n,)
         Directional derivatives of P1.
-    min_delta0 : array (n,)
+    min_delta0 : float or array (n,)
         Smallest open-loop density over the nodes (domain check: must be > 0).
     """
-    n = np.shape(u)[0] if np.ndim(u) else 1
-    if n > CHUNK_ROWS:
-        outs = []
-        for i in range(0, n, CHUNK_ROWS):
-            sl = slice(i, i + CHUNK_ROWS)
-            sub = [np.asarray(x)[sl] for x in (u, gamma, delta, zf, eta0, lam_u)]
-            tsub = {k: np.asarray(v)[:, sl] for k, v in tangents.items()}
-            outs.append(first_order_quadrature(*sub[:5], eta_f, sub[5], tsub, nd, nodes))
-        return tuple(np.concatenate([o[j] for o in outs], axis=-1) for j in range(3))
-    A1, A2 = nd.A1, nd.A2
-    c = 2.0 * A1 / A2
-    # Layout (node, state): per-state scalars broadcast along the contiguous last axis.
-    u, g, d, z, e0, L = (np.asarray(x, dtype=float) for x in (u, gamma, delta, zf, eta0, lam_u))
-    b = eta_f - e0
-    s, w = _mapped_nodes(g, d, z, e0, eta_f, A2, nodes)
-    # Horner forms in s (per-state coefficients): fewest array operations.
-    w1 = s * (e0 + (0.5 * b) * s)  # int_0^s eta ds'
-    w2 = (s * s) * (0.5 * e0 + (b / 6.0) * s)  # int_0^s w1 ds'
-    sw3 = s * ((1.0 + e0 * e0) + s * (e0 * b + (b * b / 3.0) * s))  # int_0^s (1 + eta^2) ds'
-    g0 = g + (A2 * z) * w1
-    d0 = d - (g * z) * s - (A2 * z * z) * w2
-    E = np.exp((2.0 * A1 * z) * sw3 - 2.0 * u)  # e^{-2 u0}
-    ceta = c * e0 + (c * b) * s  # c eta
-    G = g0 + ceta
-    num = ceta - E * G  # c eta (1 - E) - g0 E
-    min_d0 = d0.min(axis=0)
-    inv = 1.0 / (d0 if np.all(min_d0 > 0.0) else np.where(d0 > 0.0, d0, 1.0))
-    W = w * inv
-    LW = L * W
-    R = num * LW  # r w
-    I = R.sum(axis=0)  # noqa: E741
-    # Forward mode, reorganized: d r = sum_j t_j B_j with t_j the tangents of the per-state
-    # parameters (u, gamma, delta, z_f, eta0, lambda_0u) and B_j per-node partials, so each
-    # direction costs one weighted sum of each B_j.  With G = g0 + c eta:
-    #   d u0 = t_u - A1 (t_z sw3 + z_f t_e q3),  q3 = d sw3/d eta0
-    #   d g0 = t_g + A2 (t_z w1 + z_f t_e q1),   d d0 = t_d - s (t_g z_f + g t_z) - A2 (...)
-    #   d num = -E d g0 + 2 E G d u0 + c (1 - E)(1 - s) t_e ;  d r = (d num L + num d L - r d d0)/d0
-    ELW = E * LW
-    GE2 = 2.0 * G * ELW
-    Ri = R * inv
-
-    def part(key: str) -> np.ndarray:  # B_key * w
-        if key == "u":
-            return GE2
-        if key == "gamma":
-            return z * (Ri * s) - ELW
-        if key == "delta":
-            return -Ri
-        if key == "zf":
-            return Ri * (g * s + (2.0 * A2 * z) * w2) - A2 * (ELW * w1) - A1 * (GE2 * sw3)
-        if key == "eta0":
-            q1 = s * (1.0 - 0.5 * s)
-            q2 = (s * s) * (0.5 - s / 6.0)
-            q3 = s * (2.0 * e0 + s * ((b - e0) - (2.0 / 3.0) * b * s))
+    if xp is np:
+        n = np.shape(u)[0] if np.ndim(u) else 1
+        if n > CHUNK_ROWS:
+            outs = []
+            for i in range(0, n, CHUNK_ROWS):
+                sl = slice(i, i + CHUNK_ROWS)
+                sub = [np.asarray(x)[sl] for x in (u, gamma, delta, zf, eta0, lam_u)]
+                tsub = {k: [np.asarray(x)[sl] for x in v] for k, v in tangents.items()}
+                outs.append(first_order_quadrature(*sub[:5], eta_f, sub[5], tsub, nd, nodes))
             return (
-                Ri * ((A2 * z * z) * q2)
-                - (A2 * z) * (ELW * q1)
-                - (A1 * z) * (GE2 * q3)
-                + (c * LW) * ((1.0 - E) * (1.0 - s))
+                np.concatenate([o[0] for o in outs]),
+                [np.concatenate([o[1][j] for o in outs]) for j in range(len(outs[0][1]))],
+                np.concatenate([o[2] for o in outs]),
             )
-        return num * W  # lam_u
-
-    dP1 = np.asarray(tangents["zf"], dtype=float) * I
-    for key in ("u", "gamma", "delta", "zf", "eta0", "lam_u"):
-        t = np.asarray(tangents[key], dtype=float)
-        if np.any(t):
-            dP1 = dP1 + z * t * part(key).sum(axis=0)
-    return z * I, dP1, min_d0
+        # Layout (node, state): per-state values broadcast along the contiguous last axis.
+        u, gamma, delta, zf, eta0, lam_u = (
+            np.asarray(x, dtype=float) for x in (u, gamma, delta, zf, eta0, lam_u)
+        )
+    A1, A2 = nd.A1, nd.A2
+    nmap = _node_map(gamma, delta, zf, eta0, eta_f, A2, xp)
+    st = (u, gamma, delta, zf, eta0, lam_u, eta_f - eta0, *nmap, A1, A2, 2.0 * A1 / A2)
+    if xp is np:
+        terms = _integrand(nodes[0][:, None], nodes[1][:, None], st, np)
+        I, min_d0 = terms[0].sum(axis=0), terms[1].min(axis=0)  # noqa: E741
+        sums = [x.sum(axis=0) for x in terms[2:]]
+    else:
+        I = su = sg = sd = sz = se = sl = 0.0  # noqa: E741
+        min_d0 = math.inf
+        for t, wt in zip(*nodes, strict=True):
+            r, d0, bu, bg, bd, bz, be, bl = _integrand(t, wt, st, xp)
+            I += r  # noqa: E741
+            su += bu
+            sg += bg
+            sd += bd
+            sz += bz
+            se += be
+            sl += bl
+            if d0 < min_d0 or d0 != d0:  # NaN propagates, as numpy's min
+                min_d0 = d0
+        sums = [su, sg, sd, sz, se, sl]
+    used = [(tangents[k], sk) for k, sk in zip(_KEYS, sums, strict=True) if xp.any(tangents[k])]
+    dP1 = []
+    for j, tz in enumerate(tangents["zf"]):
+        acc = tz * I
+        for t, sk in used:
+            acc = acc + zf * t[j] * sk
+        dP1.append(acc)
+    return zf * I, dP1, min_d0
 
 
 def eta1_nonsingular(eta0: Any, lam1_u: Any, lam1_g: Any, lam0_u: Any, nd: NonDimensional) -> Any:
@@ -238,14 +272,8 @@ def eta1_nonsingular(eta0: Any, lam1_u: Any, lam1_g: Any, lam0_u: Any, nd: NonDi
     return nd.A2 * lam1_g / (2.0 * nd.A1 * lam0_u) - eta0 * lam1_u / lam0_u
 
 
-def _nonzero(x: Any) -> Any:
-    if isinstance(x, float):
-        return x if x != 0.0 else 1.0
-    return np.where(x != 0.0, x, 1.0)
-
-
 def pullup_setup(
-    gamma: Any, ddelta: Any, zf: Any, nd: NonDimensional, xp: ModuleType = np
+    gamma: Any, ddelta: Any, zf: Any, nd: NonDimensional, xp: Any = np
 ) -> tuple[Any, Any, dict[str, tuple[Any, Any]], Any]:
     """eta0, lambda_0u and the tangents (d/du, d/dgamma) of (u, gamma, delta, zf, eta0, lam_u).
 
@@ -258,7 +286,7 @@ def pullup_setup(
     k = 3.0 / (A2 * A2)
     _, fz, _ = polyval3(quartic_coefficients(gamma, ddelta, A2), zf)
     f_g = -k * (2.0 * gamma * zf * zf + 4.0 * ddelta * zf)
-    dz_g = -f_g / _nonzero(fz)
+    dz_g = -f_g / xp.where(fz != 0.0, fz, 1.0)
     s = xp.sqrt(gamma * gamma + A2 * A2 * zf * zf)
     eta0 = pullup_eta_on_root(gamma, zf, A2, xp)
     de_g = -eta0 / s + eta0 * gamma / (s * zf) * dz_g
@@ -276,18 +304,18 @@ def pullup_setup(
 
 
 def cruise_setup(
-    u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional
+    u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional, xp: Any = np
 ) -> tuple[Any, Any, dict[str, tuple[Any, Any]], Any]:
     """eta0 (28), lambda_0u = -1 - 2 eps nu1 (25, 27) and tangents (d/du, d/dgamma).
 
     z_f(x) through (29) by the implicit-function theorem; nu1(z_f, gamma) from (27).
-    Returns also G_z of the cubic.
+    Returns also G_z of the cubic.  Floats or arrays.
     """
     A1, A2, eps = nd.A1, nd.A2, nd.epsilon
     _, gz, _ = polyval3(cubic_coefficients(u, gamma, delta, nd), zf)
     g_u = 12.0 * eps * zf / (A2 * A2)
     g_g = 2.0 / A2 * zf * zf + 8.0 * eps * A1 / A2**3 * zf - 32.0 * A1 * eps * gamma / A2**4
-    gzs = _nonzero(gz)
+    gzs = xp.where(gz != 0.0, gz, 1.0)
     eta0 = cruise_eta_28(gamma, zf, A2)
     wv = zf - gamma / A2
     den = A2 * A2 * zf * zf - 8.0 * A1 * eps * wv
@@ -313,7 +341,7 @@ def cruise_setup(
     return eta0, lam_u, tang, gz
 
 
-def _finish(P1: Any, dP1: Any, lam_u: Any, eta0: Any, ok: Any) -> dict[str, Any]:
+def _finish(P1: Any, dP1: list, lam_u: Any, eta0: Any, ok: Any) -> dict[str, Any]:
     return {
         "P1": P1,
         "lambda1_u": dP1[0],
@@ -324,139 +352,103 @@ def _finish(P1: Any, dP1: Any, lam_u: Any, eta0: Any, ok: Any) -> dict[str, Any]
     }
 
 
+def _floats_or_arrays(xp: Any, *xs: Any) -> tuple[Any, ...]:
+    return tuple(np.asarray(x, dtype=float) for x in xs) if xp is np else xs
+
+
 def pullup_first_order(
-    u: Any, gamma: Any, ddelta: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple
-) -> dict[str, np.ndarray]:
-    """P1, lambda_1u, lambda_1gamma (35)-(36) of the pull-up (batch) at a root z_f of (18)."""
-    u, gamma, ddelta, delta, zf = (
-        np.asarray(x, dtype=float) for x in (u, gamma, ddelta, delta, zf)
+    u: Any,
+    gamma: Any,
+    ddelta: Any,
+    delta: Any,
+    zf: Any,
+    nd: NonDimensional,
+    nodes: tuple,
+    xp: Any = np,
+) -> dict[str, Any]:
+    """P1, lambda_1u, lambda_1gamma (35)-(36) of the pull-up at a root z_f of (18).
+
+    ``ok`` is False where the correction is undefined: the open-loop arc leaves delta > 0, the
+    derivatives are not finite or the root is degenerate (F_z = 0).
+    """
+    u, gamma, ddelta, delta, zf = _floats_or_arrays(xp, u, gamma, ddelta, delta, zf)
+    eta0, lam_u, tang, fz = pullup_setup(gamma, ddelta, zf, nd, xp)
+    P1, dP1, min_d0 = first_order_quadrature(
+        u, gamma, delta, zf, eta0, 0.0, lam_u, tang, nd, nodes, xp
     )
-    eta0, lam_u, tang, fz = pullup_setup(gamma, ddelta, zf, nd, np)
-    tang = {k: np.stack(v) for k, v in tang.items()}
-    P1, dP1, min_d0 = first_order_quadrature(u, gamma, delta, zf, eta0, 0.0, lam_u, tang, nd, nodes)
-    ok = (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & (fz != 0.0)
+    ok = (min_d0 > 0.0) & xp.isfinite(dP1[0]) & xp.isfinite(dP1[1]) & (fz != 0.0)
     return _finish(P1, dP1, lam_u, eta0, ok)
 
 
 def cruise_first_order(
-    u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple
-) -> dict[str, np.ndarray]:
-    """P1, lambda_1u, lambda_1gamma (35)-(36) of the cruise (batch) at a root z_f of (29)."""
-    u, gamma, delta, zf = (np.asarray(x, dtype=float) for x in (u, gamma, delta, zf))
-    eta0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, nd)
-    tang = {k: np.stack(v) for k, v in tang.items()}
+    u: Any, gamma: Any, delta: Any, zf: Any, nd: NonDimensional, nodes: tuple, xp: Any = np
+) -> dict[str, Any]:
+    """P1, lambda_1u, lambda_1gamma (35)-(36) of the cruise at a root z_f of (29) (``ok`` as
+    :func:`pullup_first_order`, and lambda_0u finite)."""
+    u, gamma, delta, zf = _floats_or_arrays(xp, u, gamma, delta, zf)
+    eta0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, nd, xp)
     P1, dP1, min_d0 = first_order_quadrature(
-        u, gamma, delta, zf, eta0, -1.0, lam_u, tang, nd, nodes
+        u, gamma, delta, zf, eta0, -1.0, lam_u, tang, nd, nodes, xp
     )
-    ok = (min_d0 > 0.0) & np.isfinite(dP1).all(axis=0) & np.isfinite(lam_u) & (gz != 0.0)
+    ok = (min_d0 > 0.0) & xp.isfinite(dP1[0]) & xp.isfinite(dP1[1])
+    ok = ok & xp.isfinite(lam_u) & (gz != 0.0)
     return _finish(P1, dP1, lam_u, eta0, ok)
 
 
-def first_order_quadrature_scalar(
-    u: float,
-    g: float,
-    d: float,
-    z: float,
-    e0: float,
-    eta_f: float,
-    L: float,
-    tang: dict[str, tuple[float, float]],
-    nd: NonDimensional,
-    nodes_list: tuple[tuple[float, ...], tuple[float, ...]],
-) -> tuple[float, tuple[float, float], float]:
-    """Python-float twin of :func:`first_order_quadrature` for one state (the fast path).
-
-    Same mapped Gauss-Legendre rule and the same forward-mode recurrences, unrolled per node
-    without numpy overhead; ``tests/test_first_order.py`` checks that the two agree.
-    """
-    A1, A2 = nd.A1, nd.A2
-    c = 2.0 * A1 / A2
-    exp = math.exp
-    b = eta_f - e0
-    g1 = g + A2 * z * (e0 + 0.5 * b)
-    d1 = d - g * z - A2 * z * z * (0.5 * e0 + b / 6.0)
-    l0 = abs(d) / (abs(g) * z + math.sqrt(0.5 * abs(d * A2 * e0)) * z + 1e-300)
-    l1 = abs(d1) / (abs(g1) * z + math.sqrt(0.5 * abs(d1 * A2 * eta_f)) * z + 1e-300)
-    l0 = min(max(l0, 1e-9), 1e3)
-    l1 = min(max(l1, 1e-9), 1e3)
-    p0 = math.log(l0 / (l1 + 1.0))
-    dp = math.log((l0 + 1.0) / l1) - p0
-    jac = dp / (1.0 + l0 + l1)
-    la = l1 + 1.0
-    (tu_a, tu_b), (tg_a, tg_b), (td_a, td_b) = tang["u"], tang["gamma"], tang["delta"]
-    (tz_a, tz_b), (te_a, te_b), (tl_a, tl_b) = tang["zf"], tang["eta0"], tang["lam_u"]
-    A2z = A2 * z
-    A2zz = A2z * z
-    A1z = A1 * z
-    gz = g * z
-    e0b = e0 * b
-    e0e0 = e0 * e0
-    bb3 = b * b / 3.0
-    sum_r = 0.0
-    sum_a = 0.0
-    sum_b = 0.0
-    min_d0 = math.inf
-    for th, wh in zip(nodes_list[0], nodes_list[1], strict=True):
-        e = exp(p0 + dp * th)
-        s = (la * e - l0) / (1.0 + e)
-        w = wh * jac * (l0 + s) * (la - s)
-        s2 = s * s
-        s3 = s2 * s
-        q1 = s - 0.5 * s2
-        q2 = 0.5 * s2 - s3 / 6.0
-        w1 = e0 * s + b * 0.5 * s2
-        w2 = e0 * 0.5 * s2 + b * s3 / 6.0
-        w3 = e0e0 * s + e0b * s2 + bb3 * s3
-        g0 = g + A2z * w1
-        d0 = d - gz * s - A2zz * w2
-        if d0 < min_d0:
-            min_d0 = d0
-        u0 = u - A1z * (s + w3)
-        eta = e0 + b * s
-        E = exp(-2.0 * u0)
-        omE = 1.0 - E
-        num = -g0 * E + c * eta * omE
-        if d0 <= 0.0:
-            d0 = 1.0
-        inv = 1.0 / d0
-        r = L * num * inv
-        sum_r += w * r
-        # tangent a, then b (identical recurrences)
-        tw3 = 2.0 * e0 * s + (b - e0) * s2 - (2.0 / 3.0) * b * s3
-        tg0 = tg_a + A2 * (tz_a * w1 + z * te_a * q1)
-        td0 = td_a - s * (tg_a * z + g * tz_a) - A2 * (2.0 * z * tz_a * w2 + z * z * te_a * q2)
-        tu0 = tu_a - A1 * (tz_a * (s + w3) + z * te_a * tw3)
-        tE = -2.0 * E * tu0
-        tnum = -tg0 * E - g0 * tE + c * (te_a * (1.0 - s) * omE - eta * tE)
-        sum_a += w * (tl_a * num + L * tnum - r * td0) * inv
-        tg0 = tg_b + A2 * (tz_b * w1 + z * te_b * q1)
-        td0 = td_b - s * (tg_b * z + g * tz_b) - A2 * (2.0 * z * tz_b * w2 + z * z * te_b * q2)
-        tu0 = tu_b - A1 * (tz_b * (s + w3) + z * te_b * tw3)
-        tE = -2.0 * E * tu0
-        tnum = -tg0 * E - g0 * tE + c * (te_b * (1.0 - s) * omE - eta * tE)
-        sum_b += w * (tl_b * num + L * tnum - r * td0) * inv
-    return z * sum_r, (tz_a * sum_r + z * sum_a, tz_b * sum_r + z * sum_b), min_d0
+def first_order_eta(eta0: Any, fo: dict[str, Any], nd: NonDimensional, xp: Any = np) -> Any:
+    """eta0 + eps eta1, eq. (30) in its non-singular form, or eta0 where ``fo`` is not ok or
+    eta1 is not finite.  ``eta0`` is the zero-order command, ``fo`` from
+    :func:`pullup_first_order` / :func:`cruise_first_order`."""
+    eta1 = eta1_nonsingular(eta0, fo["lambda1_u"], fo["lambda1_gamma"], fo["lambda0_u"], nd)
+    ok = fo["ok"] & xp.isfinite(eta1)
+    return xp.where(ok, eta0 + nd.epsilon * xp.where(ok, eta1, 0.0), eta0)
 
 
 # What Python-float arithmetic raises where numpy returns inf/NaN (overflow, division by zero,
-# math domain): the single-observation path then falls back as the batch path does.
+# math domain): the single-observation path then falls back to eta0 as the batch path does.
 _MATH_ERRORS = (ArithmeticError, ValueError)
 
 
-def _corrected_scalar(
-    eta0: float, quad_args: tuple, root_slope: float, nd: Any, nodes: tuple
-) -> float:
-    """eta0 + eps eta1 for one state (both maneuvers): the quadrature (35)-(36), eq. (30) in
-    its non-singular form, and the zero-order command where the correction is undefined
-    (the open-loop arc leaves delta > 0, the root is degenerate, or eta1 is not finite)."""
-    _, (l1u, l1g), min_d0 = first_order_quadrature_scalar(*quad_args, nd, nodes)
-    eta1 = eta1_nonsingular(eta0, l1u, l1g, quad_args[6], nd)
-    if min_d0 <= 0.0 or root_slope == 0.0 or not math.isfinite(eta1):
-        return eta0
-    return eta0 + nd.epsilon * eta1
+class _FirstOrder:
+    """Glue of the first-order laws: the zero-order command eta0 and tracked z_f (the parent
+    class), then :meth:`corrected` on floats (one observation) or arrays (a batch)."""
+
+    nd: NonDimensional
+    tracker: Any
+
+    def _nodes(self, n_nodes: int) -> None:
+        self.nodes = gauss_legendre_unit(n_nodes)
+        self.nodes_list = (tuple(self.nodes[0].tolist()), tuple(self.nodes[1].tolist()))
+
+    def corrected(self, h: Any, v: Any, gamma: Any, h_t: Any, zf: Any, eta0: Any, xp: Any) -> Any:
+        """eta0 + eps eta1 at the state, z_f a root (finite) of the law's polynomial."""
+        raise NotImplementedError
+
+    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
+        eta0 = super().command_scalar(h, v, gamma, h_t, new)  # type: ignore[misc]
+        zf = float(self.tracker.zf[0]) if self.tracker.zf.shape[0] == 1 else math.nan
+        if not (zf == zf) or v <= 0.0:
+            return eta0
+        try:
+            return self.corrected(h, v, gamma, h_t, zf, eta0, floats)
+        except _MATH_ERRORS:  # where numpy gives inf/NaN: the batch path's fallback, eta0
+            return eta0
+
+    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
+        eta0 = super().command(obs, new_episode)  # type: ignore[misc]
+        zf = self.tracker.zf
+        ok = np.isfinite(zf)
+        if not ok.any():
+            return eta0
+        h, v, gamma, h_t = (
+            np.asarray(x, dtype=float)
+            for x in (obs.altitude_m, obs.velocity_mps, obs.fpa_rad, obs.target_altitude_m)
+        )
+        eta = self.corrected(h, np.maximum(v, 1e-3), gamma, h_t, np.where(ok, zf, 1.0), eta0, np)
+        return np.where(ok, eta, eta0)
 
 
-class FirstOrderPullUp(ZeroOrderPullUp):
+class FirstOrderPullUp(_FirstOrder, ZeroOrderPullUp):
     """First-order pull-up law eta0 + eps eta1 (30)-(36) on top of the zero-order law (17b)/(21).
 
     Parameters
@@ -473,101 +465,34 @@ class FirstOrderPullUp(ZeroOrderPullUp):
         self, task: str, nominal: Model, switch_k: float = SWITCH_K, n_nodes: int = N_NODES
     ) -> None:
         super().__init__(task, nominal, switch_k)
-        self.nodes = gauss_legendre_unit(n_nodes)
-        self.nodes_list = (tuple(self.nodes[0].tolist()), tuple(self.nodes[1].tolist()))
+        self._nodes(n_nodes)
 
-    def _correction(
-        self, u: Any, gamma: Any, ddelta: Any, delta: Any, zf: Any, eta0: Any
-    ) -> np.ndarray:
-        fo = pullup_first_order(u, gamma, ddelta, delta, zf, self.nd, self.nodes)
-        eta1 = eta1_nonsingular(
-            eta0, fo["lambda1_u"], fo["lambda1_gamma"], fo["lambda0_u"], self.nd
+    def corrected(self, h: Any, v: Any, gamma: Any, h_t: Any, zf: Any, eta0: Any, xp: Any) -> Any:
+        nd = self.nd
+        delta = xp.exp(-nd.beta_per_m * h)
+        dd = xp.exp(-nd.beta_per_m * h_t) - delta
+        u = xp.log(v / nd.circular_velocity_mps)
+        nodes = self.nodes if xp is np else self.nodes_list
+        return first_order_eta(
+            eta0, pullup_first_order(u, gamma, dd, delta, zf, nd, nodes, xp), nd, xp
         )
-        return np.where(fo["ok"] & np.isfinite(eta1), self.nd.epsilon * eta1, 0.0)
-
-    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
-        eta0 = super().command_scalar(h, v, gamma, h_t, new)
-        zf = float(self.tracker.zf[0])
-        if not (zf == zf) or v <= 0.0:
-            return eta0
-        beta = self.nd.beta_per_m
-        delta = math.exp(-beta * h)
-        dd = math.exp(-beta * h_t) - delta
-        u = math.log(v / self.nd.circular_velocity_mps)
-        try:
-            e0, lam_u, tang, fz = pullup_setup(gamma, dd, zf, self.nd, math)
-            return _corrected_scalar(
-                eta0, (u, gamma, delta, zf, e0, 0.0, lam_u, tang), fz, self.nd, self.nodes_list
-            )
-        except _MATH_ERRORS:  # where numpy gives inf/NaN: the batch path's fallback, eta0
-            return eta0
-
-    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
-        eta0 = super().command(obs, new_episode)
-        zf = self.tracker.zf
-        ok = np.isfinite(zf)
-        if not ok.any():
-            return eta0
-        beta = self.nd.beta_per_m
-        h = np.asarray(obs.altitude_m, dtype=float)
-        delta = np.exp(-beta * h)
-        dd = np.exp(-beta * np.asarray(obs.target_altitude_m, dtype=float)) - delta
-        u = np.log(
-            np.maximum(np.asarray(obs.velocity_mps, dtype=float), 1e-3)
-            / self.nd.circular_velocity_mps
-        )
-        gamma = np.asarray(obs.fpa_rad, dtype=float)
-        corr = self._correction(u, gamma, dd, delta, np.where(ok, zf, 1.0), eta0)
-        return np.where(ok, eta0 + corr, eta0)
 
 
-class FirstOrderCruise(ZeroOrderCruise):
+class FirstOrderCruise(_FirstOrder, ZeroOrderCruise):
     """First-order cruise law eta0 + eps eta1 (30)-(36) on top of the zero-order law (28)/(29)."""
 
     name = "first"
 
     def __init__(self, task: str, nominal: Model, n_nodes: int = N_NODES) -> None:
         super().__init__(task, nominal)
-        self.nodes = gauss_legendre_unit(n_nodes)
-        self.nodes_list = (tuple(self.nodes[0].tolist()), tuple(self.nodes[1].tolist()))
+        self._nodes(n_nodes)
 
-    def _correction(self, u: Any, gamma: Any, delta: Any, zf: Any, eta0: Any) -> np.ndarray:
-        fo = cruise_first_order(u, gamma, delta, zf, self.nd, self.nodes)
-        eta1 = eta1_nonsingular(
-            eta0, fo["lambda1_u"], fo["lambda1_gamma"], fo["lambda0_u"], self.nd
-        )
-        return np.where(fo["ok"] & np.isfinite(eta1), self.nd.epsilon * eta1, 0.0)
-
-    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
-        eta0 = super().command_scalar(h, v, gamma, h_t, new)
-        zf = float(self.tracker.zf[0]) if self.tracker.zf.shape[0] == 1 else math.nan
-        if not (zf == zf) or v <= 0.0:
-            return eta0
-        delta = math.exp(-self.nd.beta_per_m * h)
-        u = math.log(v / self.nd.circular_velocity_mps)
-        try:
-            e0, lam_u, tang, gz = cruise_setup(u, gamma, delta, zf, self.nd)
-            return _corrected_scalar(
-                eta0, (u, gamma, delta, zf, e0, -1.0, lam_u, tang), gz, self.nd, self.nodes_list
-            )
-        except _MATH_ERRORS:  # where numpy gives inf/NaN: the batch path's fallback, eta0
-            return eta0
-
-    def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
-        eta0 = super().command(obs, new_episode)
-        zf = self.tracker.zf
-        ok = np.isfinite(zf)
-        if not ok.any():
-            return eta0
-        h = np.asarray(obs.altitude_m, dtype=float)
-        delta = np.exp(-self.nd.beta_per_m * h)
-        u = np.log(
-            np.maximum(np.asarray(obs.velocity_mps, dtype=float), 1e-3)
-            / self.nd.circular_velocity_mps
-        )
-        gamma = np.asarray(obs.fpa_rad, dtype=float)
-        corr = self._correction(u, gamma, delta, np.where(ok, zf, 1.0), eta0)
-        return np.where(ok, eta0 + corr, eta0)
+    def corrected(self, h: Any, v: Any, gamma: Any, h_t: Any, zf: Any, eta0: Any, xp: Any) -> Any:
+        nd = self.nd
+        delta = xp.exp(-nd.beta_per_m * h)
+        u = xp.log(v / nd.circular_velocity_mps)
+        nodes = self.nodes if xp is np else self.nodes_list
+        return first_order_eta(eta0, cruise_first_order(u, gamma, delta, zf, nd, nodes, xp), nd, xp)
 
 
 def make_policy(

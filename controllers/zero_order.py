@@ -5,10 +5,14 @@ independent variable (dz = -d delta / gamma), A1, A2, epsilon from the *nominal*
 model (:func:`aeroassist_env.params.nondimensional`).  eta is the normalized lift coefficient
 C_L / C_L*; :class:`controllers.base.GuidancePolicy` clips it to the vehicle's eta_max.
 
-The math is written as pure functions that accept floats or numpy arrays (only +, -, *, / and
-an ``xp.sqrt``), so the same code serves a single observation (Python floats, fast) and a
-batch from the vector env (numpy, vectorized).  The glue is :class:`RootTracker` (the
-Appendix's z_f tracking, per batch slot) and the two policy classes.
+Each law is written once, as pure functions generic over ``xp`` (as
+:func:`aeroassist_env.dynamics.eom`): ``xp=numpy`` for a batch from the vector env,
+``xp=controllers.base.floats`` (math plus ``where``, ``sign``, ...) for one observation, the
+single-``predict`` path (target 10 us: met by the float evaluation of the same functions, so
+no separate scalar copy is kept).  The law with its fallbacks is :func:`pullup_eta` /
+:func:`cruise_eta`; the glue is :class:`RootTracker` (the Appendix's z_f tracking per batch
+slot: the Newton update :meth:`RootTracker.newton` is generic, the full re-solve is numpy) and
+the two policy classes.
 
 Deviations from the printed equations (each covered by ``tests/test_zero_order.py``):
 
@@ -57,19 +61,18 @@ from typing import Any
 
 import numpy as np
 
-from aeroassist_env.observation import (
-    ALTITUDE_REF_M,
-    ALTITUDE_SCALE_M,
-    FPA_SCALE_RAD,
-    TIME_SCALE_S,
-    VELOCITY_REF_MPS,
-    VELOCITY_SCALE_MPS,
-    ObservedState,
+from aeroassist_env.observation import ObservedState
+from aeroassist_env.params import Model, NonDimensional
+from controllers.base import (
+    FloatPathPolicy,
+    GuidancePolicy,
+    build_task_policy,
+    fast_decode,
+    floats,
 )
-from aeroassist_env.params import Model, NonDimensional, nondimensional
-from controllers.base import GuidancePolicy, build_task_policy
 
 __all__ = [
+    "floats",
     "SWITCH_K",
     "quartic_coefficients",
     "cubic_coefficients",
@@ -82,6 +85,9 @@ __all__ = [
     "pullup_eta_21",
     "pullup_eta_on_root",
     "pullup_command",
+    "pullup_done",
+    "pullup_eta",
+    "cruise_eta",
     "cruise_eta_28",
     "pullup_open_loop",
     "cruise_open_loop",
@@ -220,15 +226,33 @@ def pullup_eta_on_root(gamma: Any, zf: Any, A2: float, xp: ModuleType = math) ->
     return A2 * zf / (gamma + s)
 
 
-def pullup_command(gamma: Any, ddelta: Any, zf: Any, A2: float, switch_k: float = SWITCH_K) -> Any:
+def pullup_command(
+    gamma: Any, ddelta: Any, zf: Any, A2: float, switch_k: float = SWITCH_K, xp: Any = np
+) -> Any:
     """Zero-order pull-up command: (17b), or (21) near the exit (gamma > 0, A2 z_f < k gamma)."""
-    if isinstance(zf, float):
-        if gamma > 0.0 and A2 * zf < switch_k * gamma:
-            return pullup_eta_21(gamma, zf, A2)
-        return pullup_eta_17b(gamma, ddelta, zf, A2)
     near = (gamma > 0.0) & (A2 * zf < switch_k * gamma)
-    safe_g = np.where(near, gamma, 1.0)
-    return np.where(near, pullup_eta_21(safe_g, zf, A2), pullup_eta_17b(gamma, ddelta, zf, A2))
+    eta_21 = pullup_eta_21(xp.where(near, gamma, 1.0), zf, A2)
+    return xp.where(near, eta_21, pullup_eta_17b(gamma, ddelta, zf, A2))
+
+
+def pullup_done(gamma: Any, ddelta: Any) -> Any:
+    """True at or above the exit altitude and not descending: the maneuver is complete."""
+    return (ddelta >= 0.0) & (gamma >= 0.0)
+
+
+def pullup_eta(
+    gamma: Any, ddelta: Any, zf: Any, A2: float, switch_k: float = SWITCH_K, xp: Any = np
+) -> Any:
+    """The zero-order pull-up law with its fallbacks (module doc); ``zf`` NaN: no admissible root.
+
+    Done (:func:`pullup_done`) -> 0; no root -> 1 below the exit altitude, 0 above; else
+    :func:`pullup_command`.
+    """
+    ok = xp.isfinite(zf)
+    eta = pullup_command(gamma, ddelta, xp.where(ok, zf, 1.0), A2, switch_k, xp)
+    fallback = xp.where(ddelta < 0.0, FALLBACK_PULLUP_BELOW, FALLBACK_PULLUP_ABOVE)
+    eta = xp.where(ok, eta, fallback)
+    return xp.where(pullup_done(gamma, ddelta), FALLBACK_PULLUP_ABOVE, eta)
 
 
 def pullup_cost(gamma: Any, ddelta: Any, zf: Any, nd: NonDimensional) -> Any:
@@ -276,6 +300,12 @@ def pullup_open_loop(
 def cruise_eta_28(gamma: Any, zf: Any, A2: float) -> Any:
     """Eq. (28): eta0 = 1 - 2 gamma / (A2 z_f)."""
     return 1.0 - 2.0 * gamma / (A2 * zf)
+
+
+def cruise_eta(gamma: Any, zf: Any, A2: float, xp: Any = np) -> Any:
+    """The zero-order cruise law: (28), or eta = -1 without a positive root (``zf`` NaN)."""
+    ok = xp.isfinite(zf)
+    return xp.where(ok, cruise_eta_28(gamma, xp.where(ok, zf, 1.0), A2), FALLBACK_CRUISE)
 
 
 def cruise_multipliers(gamma: Any, zf: Any, nd: NonDimensional) -> tuple[Any, Any, Any]:
@@ -335,12 +365,6 @@ def cruise_open_loop(
 # --------------------------------------------------------------------------------------------
 # z_f tracking (Appendix), one per batch slot
 # --------------------------------------------------------------------------------------------
-def _sign(x: Any) -> Any:
-    if isinstance(x, float):
-        return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
-    return np.sign(x)
-
-
 class RootTracker:
     """Per-slot z_f tracking of the Appendix: full solve, then one Newton step per call.
 
@@ -353,8 +377,8 @@ class RootTracker:
     cost : callable
         ``cost(z, ctx) -> array``: predicted cost -u_f (up to a constant) of root z.
     monitor : callable
-        ``monitor(z, d1, d2, ctx, sign1, sign2) -> bool``: True while the tracked root is safe.
-        ``sign1``, ``sign2`` are the signs of F', F'' recorded when the root was chosen.
+        ``monitor(z, d1, d2, ctx, sign1, sign2, xp) -> bool``: True while the tracked root is
+        safe.  ``sign1``, ``sign2`` are the signs of F', F'' recorded when the root was chosen.
 
     ``ctx`` is a dict of state arrays (or floats) built by the law.  State per slot: ``zf``
     (NaN = none), ``sign1``, ``sign2``.  Counters ``n_solves``, ``n_resolves`` for diagnostics.
@@ -390,19 +414,30 @@ class RootTracker:
             self.sign1 = np.zeros(n)
             self.sign2 = np.zeros(n)
 
+    def newton(
+        self, c: tuple, ctx: dict, z: Any, sign1: Any, sign2: Any, xp: Any = np
+    ) -> tuple[Any, Any]:
+        """The Appendix's per-call update of a tracked root z of the polynomial ``c``: one
+        Newton step and its checks, on floats (``xp=floats``) or arrays (``xp=numpy``).
+
+        Returns (z1, good): good where F' != 0, the monitor passes and z1 is finite, positive
+        and admissible.
+        """
+        f, d1, d2 = polyval3(c, z)
+        nonzero = d1 != 0.0
+        z1 = z - f / xp.where(nonzero, d1, 1.0)
+        good = nonzero & self.monitor(z, d1, d2, ctx, sign1, sign2, xp)
+        good = good & xp.isfinite(z1) & (z1 > 0.0)
+        return z1, good & self.admissible(xp.where(good, z1, 1.0), ctx)
+
     def step_scalar(self, ctx: dict) -> float:
-        """One-slot update with Python floats (hot path); falls back to :meth:`step`."""
-        z = float(self.zf[0]) if self.zf.shape[0] == 1 else math.nan
-        if z == z:  # tracked
-            c = self.coeffs(ctx)
-            f, d1, d2 = polyval3(c, z)
-            if d1 != 0.0 and self.monitor(
-                z, d1, d2, ctx, float(self.sign1[0]), float(self.sign2[0])
-            ):
-                z1 = z - f / d1
-                if z1 > 0.0 and z1 < math.inf and self.admissible(z1, ctx):
-                    self.zf[0] = z1
-                    return z1
+        """One-slot update, ``ctx`` of floats: :meth:`newton` on floats, else :meth:`step`."""
+        if self.zf.shape[0] == 1 and self.zf[0] == self.zf[0]:  # tracked
+            s1, s2 = float(self.sign1[0]), float(self.sign2[0])
+            z1, good = self.newton(self.coeffs(ctx), ctx, float(self.zf[0]), s1, s2, floats)
+            if good:
+                self.zf[0] = z1
+                return z1
         arr = {k: np.array([v], dtype=float) for k, v in ctx.items()}
         return float(self.step(arr, np.zeros(1, dtype=bool))[0])
 
@@ -417,13 +452,8 @@ class RootTracker:
         out = np.full(n, np.nan)
         resolve = np.zeros(n, dtype=bool)
         if tracked.any():
-            zt = np.where(tracked, zf, 1.0)
-            f, d1, d2 = polyval3(c, zt)
-            good = tracked & (d1 != 0.0)
-            good &= np.asarray(self.monitor(zt, d1, d2, ctx, self.sign1, self.sign2), dtype=bool)
-            z1 = zt - f / np.where(d1 != 0.0, d1, 1.0)
-            good &= np.isfinite(z1) & (z1 > 0.0)
-            good &= np.asarray(self.admissible(np.where(good, z1, 1.0), ctx), dtype=bool)
+            z1, good = self.newton(c, ctx, np.where(tracked, zf, 1.0), self.sign1, self.sign2)
+            good = tracked & good
             out = np.where(good, z1, out)
             resolve = tracked & ~good
         fresh = ~tracked
@@ -467,57 +497,7 @@ class RootTracker:
 # --------------------------------------------------------------------------------------------
 # Policies
 # --------------------------------------------------------------------------------------------
-def fast_decode(obs: Any) -> tuple[float, float, float, float, float]:
-    """Single observation (5,) -> (h, V, gamma, h_target, t) as Python floats.
-
-    Same affine map as :func:`aeroassist_env.decode_observation` (its public constants),
-    without numpy scalar overhead; ``tests/test_zero_order.py`` checks the two agree.
-    """
-    o0, o1, o2, o3, o4 = (float(x) for x in obs)
-    return (
-        o0 * ALTITUDE_SCALE_M + ALTITUDE_REF_M,
-        o1 * VELOCITY_SCALE_MPS + VELOCITY_REF_MPS,
-        o2 * FPA_SCALE_RAD,
-        o3 * ALTITUDE_SCALE_M + ALTITUDE_REF_M,
-        o4 * TIME_SCALE_S,
-    )
-
-
-class _FastPolicy(GuidancePolicy):
-    """GuidancePolicy with a Python-float path for one observation (benchmark target 10 us)."""
-
-    def __init__(self, task: str, nominal: Model) -> None:
-        super().__init__(task, nominal)
-        self.nd = nondimensional(nominal)
-
-    def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
-        """eta for one state (floats); default: the vectorized :meth:`command`."""
-        obs = ObservedState(*(np.array([x]) for x in (h, v, gamma, h_t, 0.0)))
-        return float(self.command(obs, np.array([new]))[0])
-
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        if isinstance(observation, np.ndarray) and observation.shape == (5,):
-            if not np.isfinite(observation).all():
-                raise ValueError("observation contains non-finite values")
-            h, v, gamma, h_t, t = fast_decode(observation)
-            new = t <= 0.0 or (
-                episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0])
-            )
-            eta = self.command_scalar(h, v, gamma, h_t, new)
-            if not (eta == eta):  # NaN guard, as the base class
-                eta = 0.0
-            a = min(max(eta / self.eta_max, -1.0), 1.0)
-            return np.array([a], dtype=np.float32), state
-        return super().predict(observation, state, episode_start, deterministic)
-
-
-class ZeroOrderPullUp(_FastPolicy):
+class ZeroOrderPullUp(FloatPathPolicy):
     """Zero-order pull-up law: (17b)/(21) with z_f from the quartic (18) tracked per slot.
 
     Parameters
@@ -544,7 +524,7 @@ class ZeroOrderPullUp(_FastPolicy):
             coeffs=lambda c: quartic_coefficients(c["gamma"], c["ddelta"], A2),
             admissible=lambda z, c: pullup_exit_climbing(c["gamma"], c["ddelta"], z),
             cost=lambda z, c: pullup_cost(c["gamma"], c["ddelta"], z, self.nd),
-            monitor=lambda z, d1, d2, c, s1, s2: _sign(d1) == s1,
+            monitor=lambda z, d1, d2, c, s1, s2, xp: xp.sign(d1) == s1,
         )
 
     def reset(self) -> None:
@@ -556,17 +536,15 @@ class ZeroOrderPullUp(_FastPolicy):
         return {"gamma": gamma, "delta": delta, "ddelta": xp.exp(-beta * h_t) - delta}
 
     def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
-        ctx = self.state_context(h, gamma, h_t, math)
         if new:
             self.tracker.forget()
-        dd = ctx["ddelta"]
-        if dd >= 0.0 and gamma >= 0.0:  # at/above the exit altitude, not descending: done
+        ctx = self.state_context(h, gamma, h_t, floats)
+        if pullup_done(gamma, ctx["ddelta"]):  # no root to track; the law gives 0
             self.tracker.forget()
-            return FALLBACK_PULLUP_ABOVE
-        zf = self.tracker.step_scalar(ctx)
-        if not (zf == zf):
-            return FALLBACK_PULLUP_BELOW if dd < 0.0 else FALLBACK_PULLUP_ABOVE
-        return pullup_command(gamma, dd, zf, self.nd.A2, self.switch_k)
+            zf = math.nan
+        else:
+            zf = self.tracker.step_scalar(ctx)
+        return pullup_eta(gamma, ctx["ddelta"], zf, self.nd.A2, self.switch_k, floats)
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         gamma = np.asarray(obs.fpa_rad, dtype=float)
@@ -574,17 +552,12 @@ class ZeroOrderPullUp(_FastPolicy):
             np.asarray(obs.altitude_m), gamma, np.asarray(obs.target_altitude_m), np
         )
         zf = self.tracker.step(ctx, np.asarray(new_episode, dtype=bool))
-        dd = ctx["ddelta"]
-        done = (dd >= 0.0) & (gamma >= 0.0)
+        done = pullup_done(gamma, ctx["ddelta"])
         zf = self.tracker.zf = np.where(done, np.nan, zf)  # finished slots: no root
-        ok = np.isfinite(zf)
-        eta = pullup_command(gamma, dd, np.where(ok, zf, 1.0), self.nd.A2, self.switch_k)
-        fb = np.where(dd < 0.0, FALLBACK_PULLUP_BELOW, FALLBACK_PULLUP_ABOVE)
-        eta = np.where(ok, eta, fb)
-        return np.where(done, FALLBACK_PULLUP_ABOVE, eta)
+        return pullup_eta(gamma, ctx["ddelta"], zf, self.nd.A2, self.switch_k, np)
 
 
-class ZeroOrderCruise(_FastPolicy):
+class ZeroOrderCruise(FloatPathPolicy):
     """Zero-order law for guidance to the optimal cruise altitude: (28), z_f from the cubic (29)."""
 
     name = "zero"
@@ -598,7 +571,7 @@ class ZeroOrderCruise(_FastPolicy):
             coeffs=lambda c: cubic_coefficients(c["u"], c["gamma"], c["delta"], nd),
             admissible=lambda z, c: z > 0.0,
             cost=lambda z, c: cruise_cost(c["u"], c["gamma"], z, nd),
-            monitor=lambda z, d1, d2, c, s1, s2: (_sign(d1) == s1) & (_sign(d2) == s2),
+            monitor=lambda z, d1, d2, c, s1, s2, xp: (xp.sign(d1) == s1) & (xp.sign(d2) == s2),
         )
 
     def reset(self) -> None:
@@ -615,22 +588,17 @@ class ZeroOrderCruise(_FastPolicy):
     def command_scalar(self, h: float, v: float, gamma: float, h_t: float, new: bool) -> float:
         if new:
             self.tracker.forget()
-        if v <= 0.0:
+        if v <= 0.0:  # ln(v) undefined: the fallback (the batch path below clamps v to 1e-3)
             return FALLBACK_CRUISE
-        zf = self.tracker.step_scalar(self.state_context(h, v, gamma, math))
-        if not (zf == zf):
-            return FALLBACK_CRUISE
-        return cruise_eta_28(gamma, zf, self.nd.A2)
+        zf = self.tracker.step_scalar(self.state_context(h, v, gamma, floats))
+        return cruise_eta(gamma, zf, self.nd.A2, floats)
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         v = np.maximum(np.asarray(obs.velocity_mps, dtype=float), 1e-3)
         gamma = np.asarray(obs.fpa_rad, dtype=float)
         ctx = self.state_context(np.asarray(obs.altitude_m, dtype=float), v, gamma, np)
         zf = self.tracker.step(ctx, np.asarray(new_episode, dtype=bool))
-        ok = np.isfinite(zf)
-        return np.where(
-            ok, cruise_eta_28(gamma, np.where(ok, zf, 1.0), self.nd.A2), FALLBACK_CRUISE
-        )
+        return cruise_eta(gamma, zf, self.nd.A2, np)
 
 
 def make_policy(

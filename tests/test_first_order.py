@@ -1,6 +1,7 @@
 """First-order laws: lambda_1 = dP1/dx by finite differences, P1 (35) against an independent
 adaptive quadrature along the printed open-loop solution, quadrature convergence, the
-non-singular form of (30), the scalar and batch kernels, the perturbation term g(x) of (2)."""
+non-singular form of (30), the one kernel on floats and on arrays, the perturbation term g(x)
+of (2), single vs batch path on trajectory and random observations."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from conftest import TABLE1_ENTRIES, TABLE2_ENTRIES
 from scipy.integrate import quad
 
 from aeroassist_env.dynamics import eom
-from aeroassist_env.observation import encode_observation
+from aeroassist_env.observation import decode_observation, encode_observation
 from aeroassist_env.params import Model, nondimensional
 from aeroassist_env.rollout import run_batch, run_episode
 from controllers import first_order as fo
@@ -167,29 +168,26 @@ def test_eta1_nonsingular_equals_printed_30_and_is_finite_at_lambda0gamma_zero()
     assert at_end == pytest.approx(-ND.A2 * 2.0 / (2 * ND.A1))
 
 
-def test_scalar_kernel_equals_batch_kernel():
+def test_float_and_array_evaluations_of_the_one_kernel_agree():
+    """pullup_/cruise_first_order with xp=floats (the single-observation path: a loop over the
+    nodes) and xp=numpy (the batch path: all nodes at once) are one function: equal to rounding."""
     nodes = fo.gauss_legendre_unit(fo.N_NODES)
-    nl = (tuple(nodes[0]), tuple(nodes[1]))
+    nl = (tuple(nodes[0].tolist()), tuple(nodes[1].tolist()))
     for u, g, d, df in PULLUP_STATES:
         zf = _pullup_zf(g, df - d)
         batch = fo.pullup_first_order(_arr(u), _arr(g), _arr(df - d), _arr(d), _arr(zf), ND, nodes)
-        e0, lam_u, tang, _ = fo.pullup_setup(g, df - d, zf, ND, math)
-        p1, (du, dg), _ = fo.first_order_quadrature_scalar(
-            u, g, d, zf, e0, 0.0, lam_u, tang, ND, nl
-        )
-        assert p1 == pytest.approx(batch["P1"][0], rel=1e-12)
-        assert du == pytest.approx(batch["lambda1_u"][0], rel=1e-11)
-        assert dg == pytest.approx(batch["lambda1_gamma"][0], rel=1e-11, abs=1e-12)
+        one = fo.pullup_first_order(u, g, df - d, d, zf, ND, nl, zo.floats)
+        assert bool(one["ok"]) and bool(batch["ok"][0])
+        for k in ("P1", "lambda1_u", "lambda1_gamma", "lambda0_u", "eta0"):
+            assert isinstance(one[k], float)
+            assert one[k] == pytest.approx(batch[k][0], rel=1e-13, abs=1e-15)
     for u, g, d in CRUISE_STATES:
         zf = _cruise_zf(u, g, d)
         batch = fo.cruise_first_order(_arr(u), _arr(g), _arr(d), _arr(zf), ND, nodes)
-        e0, lam_u, tang, _ = fo.cruise_setup(u, g, d, zf, ND)
-        p1, (du, dg), _ = fo.first_order_quadrature_scalar(
-            u, g, d, zf, e0, -1.0, lam_u, tang, ND, nl
-        )
-        assert p1 == pytest.approx(batch["P1"][0], rel=1e-12)
-        assert du == pytest.approx(batch["lambda1_u"][0], rel=1e-11)
-        assert dg == pytest.approx(batch["lambda1_gamma"][0], rel=1e-11)
+        one = fo.cruise_first_order(u, g, d, zf, ND, nl, zo.floats)
+        assert bool(one["ok"]) and bool(batch["ok"][0])
+        for k in ("P1", "lambda1_u", "lambda1_gamma", "lambda0_u", "eta0"):
+            assert one[k] == pytest.approx(batch[k][0], rel=1e-13, abs=1e-15)
 
 
 # ---------------------------------------------------------------- model assumptions
@@ -258,3 +256,52 @@ def test_first_order_bad_states_defined():
         fo.FirstOrderPullUp("pullup", Model(), n_nodes=0)
     with pytest.raises(ValueError, match="task"):
         fo.make_policy("orbit", None)
+
+
+def _single_and_batch_etas(pol_single, pol_batch, obs, new):
+    """eta of the single-observation path (floats) and of the batch path (1-row batches)."""
+    single, batch = [], []
+    for o, s in zip(obs, new, strict=True):
+        h, v, g, ht, t = zo.fast_decode(o)
+        single.append(pol_single.command_scalar(h, v, g, ht, bool(s) or t <= 0.0))
+        d = decode_observation(o[None].astype(float))
+        batch.append(pol_batch.command(d, np.array([s]) | (d.time_s <= 0.0))[0])
+    return np.array(single), np.array(batch)
+
+
+def _law_observations(task, rng):
+    """Closed-loop observations of the first-order law from the paper entries (each starting
+    an episode), then random in-domain states, half of them starting an episode."""
+    rows, new = [], []
+    kw = {"cruise_stop": "first-upward"} if task == "cruise" else {}
+    entries = TABLE1_ENTRIES if task == "pullup" else TABLE2_ENTRIES
+    keys = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad")
+    for e in entries:
+        ep = run_episode(fo.make_policy(task, None), task, dict(zip(keys, e, strict=True)), **kw)
+        ht = e[0] if task == "pullup" else 70e3
+        for k, (t, h, v, g) in enumerate(
+            zip(ep.time_s[:-1], ep.altitude_m, ep.velocity_mps, ep.fpa_rad, strict=False)
+        ):
+            rows.append(encode_observation(h, v, g, ht, t))
+            new.append(k == 0)
+    n = 300
+    hs, vs = rng.uniform(55e3, 110e3, n), rng.uniform(6500.0, 9800.0, n)
+    gs, ts = rng.uniform(-0.08, 0.08, n), rng.uniform(1.0, 400.0, n)
+    hts = rng.uniform(70e3, 100e3, n) if task == "pullup" else np.full(n, 70e3)
+    for h, v, g, ht, t in zip(hs, vs, gs, hts, ts, strict=True):
+        rows.append(encode_observation(h, v, g, ht, t))
+        new.append(rng.random() < 0.5)
+    return np.stack(rows), np.array(new)
+
+
+@pytest.mark.parametrize("task", ["pullup", "cruise"])
+@pytest.mark.parametrize("law", [zo, fo])
+def test_single_path_equals_batch_path_on_trajectory_and_random_states(task, law):
+    """Both paths evaluate the same xp-generic functions: equal to rounding (~1e-12) on the
+    laws' own trajectories and on random in-domain states, tracked or starting an episode."""
+    obs, new = _law_observations(task, np.random.default_rng(5))
+    single, batch = _single_and_batch_etas(
+        law.make_policy(task, None), law.make_policy(task, None), obs, new
+    )
+    assert np.all(np.isfinite(single))
+    np.testing.assert_allclose(single, batch, rtol=1e-12, atol=1e-12)
