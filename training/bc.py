@@ -33,6 +33,7 @@ def collect_demonstrations(
     seed: int,
     batch: int = 64,
     base_policy: Any = None,
+    warm_start: str = "auto",
 ) -> dict[str, np.ndarray]:
     """Fly the exact optimum from ``n_episodes`` envelope entries; arrays of the kept steps.
 
@@ -40,6 +41,8 @@ def collect_demonstrations(
     from that step to the end), ``episodes`` (number kept) and ``seconds``; with
     ``base_policy`` (residual variant) also ``base_action`` (n, 1), the base law's action
     along the demonstrated trajectory (its tracking state follows the flown states).
+    ``warm_start`` is the exact solver's (``"auto"``: multi-start for the cruise;
+    ``"zero-order"``: the cheap single start).
     """
     import gymnasium as gym
 
@@ -56,7 +59,7 @@ def collect_demonstrations(
             env_id, num_envs=n, vectorization_mode="vector_entry_point", **env_kwargs
         )
         scalar = gym.make(env_id, **env_kwargs)
-        policy = make_exact(scalar.unwrapped.task, scalar)
+        policy = make_exact(scalar.unwrapped.task, scalar, warm_start=warm_start)
         obs, _ = venv.reset(seed=int(rng.integers(2**31)))
         active = np.ones(n, dtype=bool)
         start = np.ones(n, dtype=bool)

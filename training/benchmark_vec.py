@@ -19,7 +19,7 @@ import numpy as np
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m training.benchmark_vec")
     p.add_argument("--task", default="pullup", choices=("pullup", "cruise"))
-    p.add_argument("--config", default="training/configs/ppo.yml")
+    p.add_argument("--config", default="training/configs/experiments/ppo.yml")
     p.add_argument("--steps", type=int, default=65536)
     p.add_argument("--n-envs", type=int, default=32)
     p.add_argument("--kinds", default="native,dummy,subproc")

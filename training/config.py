@@ -19,6 +19,7 @@ schedule from 3e-4 to 0) and these project keys:
 ``cruise_shaping_mps_per_km``
     Cruise only, training only: extra terminal penalty per km of |altitude error| applied
     inside the tolerance too (:class:`training.vec.CruiseShapingVecEnv`; default 0 = none).
+    Designed for the v0 cruise rule; the v1 (hand-off) configs leave it off (its docstring).
 ``relative_reward_floor_mps``
     Training only: weight each episode's rewards by 100 m/s / max(L*(entry), floor), L* the
     exact optimum from ``training/tables/<task>_exact_loss.npz``
@@ -27,6 +28,12 @@ schedule from 3e-4 to 0) and these project keys:
     Warm start (:mod:`training.bc`): clone the exact optimum flown from ``bc_episodes``
     envelope entries (default 0 = off) for ``bc_steps`` gradient steps, then set the action
     log std to ``bc_log_std`` before PPO starts.
+``bc_warm_start``
+    The ``warm_start`` of the exact solves that make the demonstrations
+    (:func:`controllers.exact.solve_exact`): ``auto`` (default; for the cruise the multi-start
+    solve, ~1-4 s per entry) or ``zero-order`` (one NLP from the zero-order law, ~0.1-0.5 s;
+    on the v1 cruise it found the multi-start optimum on every entry checked, see
+    ``training/pretrained/RESULTS.md``).
 
 Unknown keys raise ValueError before anything is built.
 """
@@ -59,7 +66,9 @@ PROJECT_KEYS = (
     "bc_episodes",
     "bc_steps",
     "bc_log_std",
+    "bc_warm_start",
 )
+BC_WARM_STARTS = ("auto", "zero-order")
 _PPO_RESERVED = {
     "self",
     "policy",
@@ -94,6 +103,7 @@ class TrainConfig:
     bc_episodes: int = 0
     bc_steps: int = 5000
     bc_log_std: float = -2.5
+    bc_warm_start: str = "auto"
 
 
 def linear_schedule(initial: float) -> Any:
@@ -206,6 +216,9 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
     bc_log_std = s.pop("bc_log_std", -2.5)
     if not isinstance(bc_log_std, int | float) or not (-10.0 <= bc_log_std <= 1.0):
         raise ValueError(f"bc_log_std must be a number in [-10, 1], got {bc_log_std!r}")
+    bc_warm_start = s.pop("bc_warm_start", "auto")
+    if bc_warm_start not in BC_WARM_STARTS:
+        raise ValueError(f"bc_warm_start must be one of {BC_WARM_STARTS}, got {bc_warm_start!r}")
     policy = s.pop("policy", "MlpPolicy")
     if policy != "MlpPolicy":
         raise ValueError(f"policy must be 'MlpPolicy', got {policy!r}")
@@ -261,4 +274,5 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
         bc_episodes=bc_episodes,
         bc_steps=bc_steps,
         bc_log_std=float(bc_log_std),
+        bc_warm_start=bc_warm_start,
     )

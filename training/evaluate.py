@@ -15,11 +15,19 @@ import argparse
 import json
 import sys
 from itertools import product
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["paper_cases", "grid_cases", "evaluate_policy_on", "main"]
+__all__ = [
+    "paper_cases",
+    "grid_cases",
+    "evaluate_policy_on",
+    "exact_losses",
+    "reference_tag",
+    "main",
+]
 
 
 def paper_cases(task: str) -> list[dict[str, float]]:
@@ -68,25 +76,61 @@ def evaluate_policy_on(
     return run_batch(policy, task, len(cases), options=options, seed=0)
 
 
-def exact_losses(task: str, cases: list[dict[str, float]]) -> dict[str, np.ndarray]:
-    """Exact-optimum velocity loss per case (``controllers.exact.solve_exact``; NaN: failed)."""
-    from pathlib import Path
+CACHE_FILE = Path(__file__).resolve().parent / "pretrained" / "exact_reference.json"
 
+
+def _env_config(env_id: str) -> Any:
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    try:
+        return env.unwrapped.config
+    finally:
+        env.close()
+
+
+def reference_tag(env_id: str) -> str:
+    """The part of an exact-reference cache key that names the task's rules: the env id and,
+    for the cruise, the stopping rule and its tolerances, read from the env's configuration
+    (``AeroassistCruise-v1[handoff,500m,0.002rad]``).  An entry solved under one rule can so
+    never be served for another, even if an id's settings change."""
+    cfg = _env_config(env_id)
+    tag = env_id.split(":", 1)[-1]
+    if cfg.task == "cruise":
+        tol_g = cfg.cruise_fpa_tol_rad if cfg.cruise_stop == "handoff" else 0.0
+        tag += f"[{cfg.cruise_stop},{cfg.cruise_altitude_tol_m:g}m,{tol_g:g}rad]"
+    return tag
+
+
+def exact_losses(
+    task: str, cases: list[dict[str, float]], env_id: str | None = None
+) -> dict[str, np.ndarray]:
+    """Exact-optimum velocity loss per case (``controllers.exact.solve_exact`` under the
+    configuration of ``env_id``, default the task's current id; NaN: failed).
+
+    Cached in ``training/pretrained/exact_reference.json`` under
+    ``<reference_tag(env_id)>:<h>:<V>:<gamma>`` (see :func:`reference_tag`).
+    """
+    from aeroassist_env.registration import ENV_ID
     from controllers.exact import solve_exact
 
-    cache_file = Path(__file__).resolve().parent / "pretrained" / "exact_reference.json"
-    cache = json.loads(cache_file.read_text()) if cache_file.exists() else {}
-    out = []
+    env_id = env_id or ENV_ID[task]
+    cfg = _env_config(env_id)
+    if cfg.task != task:
+        raise ValueError(f"{env_id} is a {cfg.task!r} env, not {task!r}")
+    tag = reference_tag(env_id)
+    cache = json.loads(CACHE_FILE.read_text()) if CACHE_FILE.exists() else {}
+    out, new = [], False
     for c in cases:
         h, v, g = c["entry_altitude_m"], c["entry_velocity_mps"], c["entry_fpa_rad"]
-        key = f"{task}:{h:.1f}:{v:.2f}:{g:.6f}"
+        key = f"{tag}:{h:.1f}:{v:.2f}:{g:.6f}"
         if key not in cache:
-            sol = solve_exact(
-                task, c["entry_altitude_m"], c["entry_velocity_mps"], c["entry_fpa_rad"]
-            )
+            sol = solve_exact(task, h, v, g, config=cfg)
             cache[key] = sol.velocity_loss_mps if sol.success else None
+            new = True
         out.append(np.nan if cache[key] is None else cache[key])
-    cache_file.write_text(json.dumps(cache, indent=0, sort_keys=True))
+    if new:
+        CACHE_FILE.write_text(json.dumps(cache, indent=0, sort_keys=True))
     return {"velocity_loss_mps": np.array(out, dtype=float)}
 
 

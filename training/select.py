@@ -5,10 +5,11 @@
 Draws ``n`` entries from the task's default envelope with ``seed`` (disjoint in practice from
 the paper cases and the evaluation grid), flies every checkpoint of the run (and its final
 model) deterministically, and scores ``1000 * failures + mean gap to the exact optimum [%]``
-(plus, for the cruise, ``mean |altitude error| / 100 m``, which breaks ties towards meeting the
-cruise condition squarely).  The best one is copied to ``runs/NAME/best/`` with its score and
-step added to the metadata.  Fine-tuning after the behaviour-cloning warm start drifts (PPO's
-noise once the policy is near the optimum), so the budget's last iterate is not always best.
+(plus, for the v0 cruise band only, ``mean |altitude error| / 100 m``, which broke ties
+towards meeting the cruise condition squarely; not on the v1 hand-off set, see :func:`score`).
+The best one is copied to ``runs/NAME/best/`` with its score and step added to the metadata.
+Fine-tuning after the behaviour-cloning warm start drifts (PPO's noise once the policy is near
+the optimum), so the budget's last iterate is not always best.
 """
 
 from __future__ import annotations
@@ -35,14 +36,28 @@ def validation_cases(task: str, n: int, seed: int) -> list[dict[str, float]]:
     ]
 
 
-def score(task: str, res: dict[str, np.ndarray], ref: np.ndarray) -> float:
+def score(task: str, res: dict[str, np.ndarray], ref: np.ndarray, band_tiebreak: bool) -> float:
+    """``1000 * failures + mean gap [%]``; with ``band_tiebreak`` (the v0 cruise band) plus
+    ``mean |altitude error| / 100 m``.  The v1 hand-off set needs no tie-break: a success is
+    inside the set, and its optimum lies on the set's edge (|error| ~ 495 m), which the
+    altitude term would charge as ~5 % of gap."""
     fails = int((~res["success"]).sum())
     gap = 100 * (res["velocity_loss_mps"] / ref - 1)
     s = 1000.0 * fails + float(np.nanmean(gap))
-    if task == "cruise":
+    if task == "cruise" and band_tiebreak:
         err = np.abs(res["cruise_altitude_error_m"])
         s += float(np.nanmean(np.where(np.isfinite(err), err, 1e4))) / 100.0
     return s
+
+
+def band_tiebreak(task: str) -> bool:
+    """Whether the task's current env is a cruise band (v0 rules), not the hand-off set."""
+    if task != "cruise":
+        return False
+    from aeroassist_env.registration import ENV_ID
+    from training.evaluate import _env_config
+
+    return _env_config(ENV_ID[task]).cruise_stop != "handoff"
 
 
 def candidates(run: Path) -> list[tuple[int, Path, Path | None]]:
@@ -79,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     meta = yaml.safe_load((run / "metadata.yml").read_text())
     cases = validation_cases(args.task, args.n, args.seed)
     ref = exact_losses(args.task, cases)["velocity_loss_mps"]
+    tiebreak = band_tiebreak(args.task)
     best: tuple[float, int, Path, Path | None] | None = None
     for step, zip_path, pkl in candidates(run):
         if step < args.min_step:
@@ -89,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copy(pkl, tmp / "vecnormalize.pkl")
         (tmp / "metadata.yml").write_text(yaml.safe_dump(meta))
         pol: Any = make_policy(args.task, None, variant=args.variant, path=tmp)
-        s = score(args.task, evaluate_policy_on(pol, args.task, cases), ref)
+        s = score(args.task, evaluate_policy_on(pol, args.task, cases), ref, tiebreak)
         print(f"step {step:>9d}: score {s:9.3f}", flush=True)
         if best is None or s < best[0]:
             best = (s, step, zip_path, pkl)

@@ -2,7 +2,7 @@
 
 Example::
 
-    python -m training.train --task pullup --config training/configs/ppo.yml --seed 0 \\
+    python -m training.train --task pullup --config training/configs/ppo_bc.yml --seed 0 \\
         --total-timesteps 2000000 --out runs/pullup_s0 [--resume] [--tensorboard runs/tb] \\
         [--variant ppo|residual]
 
@@ -43,7 +43,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         prog="aeroassist-train", description="Train a PPO guidance policy on an aeroassist task."
     )
     p.add_argument("--task", required=True, help="pullup or cruise")
-    p.add_argument("--config", default="training/configs/ppo.yml", help="RL-Zoo style YAML file")
+    p.add_argument("--config", default="training/configs/ppo_bc.yml", help="RL-Zoo style YAML file")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--total-timesteps", type=int, default=None, help="default: n_timesteps of the config"
@@ -158,8 +158,8 @@ def latest_checkpoint(out: Path) -> tuple[Path, Path | None, int] | None:
 def _cached_demonstrations(
     cache_dir: Path, cfg: TrainConfig, args: argparse.Namespace, base: Any
 ) -> dict:
-    """Demonstrations are deterministic in (env id, env kwargs, count, seed, variant): reuse them
-    across runs (they cost one exact solve per entry)."""
+    """Demonstrations are deterministic in (env id, env kwargs, count, seed, variant, exact
+    warm start): reuse them across runs (they cost one exact solve per entry)."""
     import hashlib
     import pickle
 
@@ -173,13 +173,19 @@ def _cached_demonstrations(
             args.seed,
             args.variant,
         )
+        + (() if cfg.bc_warm_start == "auto" else (cfg.bc_warm_start,))
     )
     path = cache_dir / (hashlib.sha256(key.encode()).hexdigest()[:16] + ".pkl")
     if path.is_file():
         with path.open("rb") as fh:
             return {**pickle.load(fh), "from_cache": True}
     demos = collect_demonstrations(
-        cfg.env_id, cfg.env_kwargs, cfg.bc_episodes, args.seed, base_policy=base
+        cfg.env_id,
+        cfg.env_kwargs,
+        cfg.bc_episodes,
+        args.seed,
+        base_policy=base,
+        warm_start=cfg.bc_warm_start,
     )
     cache_dir.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")

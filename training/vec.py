@@ -198,14 +198,20 @@ class ResidualVecEnv(VecEnvWrapper):
 
 
 class CruiseShapingVecEnv(VecEnvWrapper):
-    """Training-only shaping for the cruise task: at the end of every episode that reached a
-    cruise crossing (success or not), add ``-penalty_mps_per_km * |altitude error| / scale``.
+    """Training-only shaping for the cruise task: at the end of every episode with reason
+    ``"cruise"``, add ``-penalty_mps_per_km * |altitude error| / scale``.
 
-    The env penalizes the altitude error only outside its tolerance, so inside it the return is
-    flat in the error and a loss-minimizing policy drifts to the edge of the tolerance (each km
-    above the cruise altitude saves tens of m/s), where a small change in the entry flips it to
-    failure.  A gentle slope inside the tolerance keeps
-    the policy near the centre (the reported losses are the env's, without this term).
+    Designed for v0 (``cruise_stop="apex"``, where every cruise end is reason ``"cruise"``,
+    success or not): the env penalized the altitude error only outside its band, so inside it
+    the return was flat in the error and a loss-minimizing policy drifted to the edge of the
+    band, where a small change in the entry flipped it to failure; a gentle slope inside the
+    band kept the policy near the centre (the reported losses are the env's, without this term).
+
+    On v1 (``"handoff"``) reason ``"cruise"`` is the hand-off (success) only, and the exact
+    optimum sits on the set's edge (|error| ~ 495 m): a slope of 400 m/s per km charges it
+    ~200 m/s while centring the hand-off costs only ~10-15 m/s of velocity (3-5 % on the
+    paper's cases), so the shaped optimum is the centred, sub-optimal one.  The shipped v1
+    configs therefore do not use it (``training/pretrained/RESULTS.md``).
     """
 
     def __init__(self, venv: VecEnv, penalty_mps_per_km: float, reward_scale_mps: float) -> None:

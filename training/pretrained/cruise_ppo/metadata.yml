@@ -1,13 +1,13 @@
 task: cruise
 variant: ppo
-env_id: aeroassist_env:AeroassistCruise-v0
-seed: 2
+env_id: aeroassist_env:AeroassistCruise-v1
+seed: 0
 command: python -m training.train --task cruise --config training/configs/ppo_bc.yml
-  --seed 2 --out /work/runs/cr_bcJ_s2 --no-progress-bar
+  --seed 0 --out /work/runs/v1/cr_bc_s0 --no-progress-bar
 config_file: training/configs/ppo_bc.yml
 config:
   n_envs: 32
-  n_timesteps: 1000000.0
+  n_timesteps: 500000.0
   policy: MlpPolicy
   n_steps: 256
   batch_size: 2048
@@ -33,29 +33,29 @@ config:
       fpa_at_low_rad: -0.033
       fpa_at_high_rad: -0.067
       fpa_halfwidth_rad: 0.006
-  cruise_shaping_mps_per_km: 400.0
   bc_episodes: 256
   bc_steps: 6000
-  bc_log_std: -2.5
+  bc_log_std: -3.5
+  bc_warm_start: zero-order
   vec_env: native
-  checkpoint_freq: 100000
-total_timesteps: 1007616
+  checkpoint_freq: 25000
+total_timesteps: 507904
 resumed_from_step: null
-training_wall_time_s: 231.01
-this_session_wall_time_s: 174.38
-steps_per_second: 5778.2
+training_wall_time_s: 855.69
+this_session_wall_time_s: 530.52
+steps_per_second: 957.4
 vec_env: native
 n_envs: 32
 residual_bound: null
 normalize: true
 behaviour_cloning:
-  bc_actor_mse: 0.0005912018241360784
-  bc_critic_mse: 0.003771289484575391
-  bc_samples: 41694
+  bc_actor_mse: 0.00044654106022790074
+  bc_critic_mse: 0.0032809146214276552
+  bc_samples: 36846
   bc_episodes_kept: 256
-  bc_demo_seconds: 258.4
+  bc_demo_seconds: 311.4
   bc_demos_from_cache: true
-  bc_total_seconds: 54.4
+  bc_total_seconds: 311.5
 versions:
   python: 3.11.7
   stable_baselines3: 2.9.2
@@ -64,10 +64,10 @@ versions:
   numpy: 2.4.6
 torch_threads: 1
 machine: x86_64
-date_utc: '2026-12-13T03:56:14Z'
-selected_step: 800000
+date_utc: '2026-12-16T16:26:11Z'
+selected_step: 49984
 selection:
   n_validation: 48
   validation_seed: 2024
-  score: 6.577
-training_wall_time_s_to_selected_step: 195.33
+  score: 3.329
+training_wall_time_s_to_selected_step: 387.41

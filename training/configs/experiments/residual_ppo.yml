@@ -21,7 +21,9 @@ aeroassist_env:AeroassistPullUp-v0:
   vec_env: native
   checkpoint_freq: 200000
 
-aeroassist_env:AeroassistCruise-v0:
+# Cruise section: written for (and only ever run on) the v0 'apex' rule (see RESULTS.md);
+# keyed to the current id AeroassistCruise-v1 so that the file parses, untested on v1.
+aeroassist_env:AeroassistCruise-v1:
   n_envs: 32
   n_timesteps: !!float 4e6
   policy: MlpPolicy
