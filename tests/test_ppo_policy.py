@@ -3,7 +3,6 @@ and bad arguments give clear errors; normalization is applied as in training."""
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 
 import gymnasium as gym
@@ -72,19 +71,23 @@ def test_shipped_residual_policy_succeeds_on_a_paper_case(task: str) -> None:
 def test_normalization_is_the_saved_statistics_without_updates() -> None:
     """The wrapper's action equals the SB3 model's deterministic action on the observation
     normalized by the stored running mean/variance (computed independently here)."""
+    from stable_baselines3 import PPO
+
     folder = _shipped("pullup")
     policy = make_policy("pullup", None)
-    with (folder / "vecnormalize.pkl").open("rb") as fh:
-        vn = pickle.load(fh)
+    n = np.load(folder / "normalization.npz")
     env = gym.make(TASK_ENV_ID["pullup"])
     obs, _ = env.reset(seed=5)
-    mean, var = vn.obs_rms.mean.copy(), vn.obs_rms.var.copy()
-    normed = np.clip((obs - mean) / np.sqrt(var + vn.epsilon), -vn.clip_obs, vn.clip_obs)
-    expected, _ = policy.model.predict(normed.astype(np.float32), deterministic=True)
+    normed = np.clip(
+        (obs - n["obs_mean"]) / np.sqrt(n["obs_var"] + n["epsilon"]), -n["clip_obs"], n["clip_obs"]
+    )
+    sb3 = PPO.load(str(folder / "model.zip"), device="cpu")  # SB3's own model, as a reference
+    expected, _ = sb3.predict(normed.astype(np.float32), deterministic=True)
+    mean = policy.normalization["obs_mean"].copy()
     for _ in range(3):  # repeated calls must not move the statistics
         action, _ = policy.predict(obs)
     np.testing.assert_allclose(action, np.clip(expected, -1, 1), atol=1e-6)
-    np.testing.assert_array_equal(policy.vecnormalize.obs_rms.mean, mean)
+    np.testing.assert_array_equal(policy.normalization["obs_mean"], mean)
 
 
 def test_batched_predict_matches_single() -> None:

@@ -74,6 +74,7 @@ def test_tiny_training_checkpoints_resumes_saves_and_loads(tmp_path: Path, task:
     ckpt = latest_checkpoint(out)
     assert ckpt is not None and ckpt[2] == 1024 and ckpt[1] is not None  # model + VecNormalize
     assert (out / "model.zip").is_file() and (out / "vecnormalize.pkl").is_file()
+    assert (out / "normalization.npz").is_file()  # what policies load: data, no pickle
     recorded = yaml.safe_load((out / "metadata.yml").read_text())
     for key in (
         "config",
@@ -89,13 +90,11 @@ def test_tiny_training_checkpoints_resumes_saves_and_loads(tmp_path: Path, task:
     meta2 = train(parse_args(_args(cfg, out, task, 2048, "--resume")))
     assert meta2["resumed_from_step"] == 1024 and meta2["total_timesteps"] == 2048
     policy = make_policy(task, None, path=out)
-    assert policy.vecnormalize is not None and not policy.vecnormalize.training
-    assert not policy.vecnormalize.norm_reward
+    assert policy.normalization is not None  # the saved statistics, applied without updates
     _decoded_eval(policy, task)
 
 
 def test_same_seed_same_result(tmp_path: Path) -> None:
-    import torch
 
     cfg = _config(tmp_path, n_timesteps=512)
     params = []
@@ -104,9 +103,9 @@ def test_same_seed_same_result(tmp_path: Path) -> None:
         args = _args(cfg, tmp_path / name, "pullup", 512)
         args[args.index("--seed") + 1] = seed
         train(parse_args(args))
-        params.append(PPOPolicy(tmp_path / name).model.policy.state_dict())
-    assert all(torch.equal(params[0][k], params[1][k]) for k in params[0])
-    assert not all(torch.equal(params[0][k], params[2][k]) for k in params[0])
+        params.append([w for layer in PPOPolicy(tmp_path / name).layers for w in layer])
+    assert all(np.array_equal(a, b) for a, b in zip(params[0], params[1], strict=True))
+    assert not all(np.array_equal(a, b) for a, b in zip(params[0], params[2], strict=True))
 
 
 def test_kill_mid_run_then_resume(tmp_path: Path) -> None:

@@ -163,7 +163,9 @@ def _run_dir(run: str) -> str:
     (tmp / "model.zip").symlink_to(path.resolve())
     norm = path.with_name(path.name.replace("ppo_", "ppo_vecnormalize_").replace(".zip", ".pkl"))
     if norm.exists():
-        (tmp / "vecnormalize.pkl").symlink_to(norm.resolve())
+        from training.select import stage_normalization
+
+        stage_normalization(norm, tmp)
     meta = path.parent.parent / "run.json"
     if meta.exists():
         import json as _json

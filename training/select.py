@@ -60,6 +60,28 @@ def band_tiebreak(task: str) -> bool:
     return _env_config(ENV_ID[task]).cruise_stop != "handoff"
 
 
+def stage_normalization(pkl: Path, folder: Path) -> Path:
+    """Put the data-only ``normalization.npz`` of a training pickle into ``folder``: the file
+    training wrote beside it, or, for runs from before it did, exported from the pickle (this
+    run's own output, so unpickling it is trusted here; policies never unpickle)."""
+    from controllers.ppo import NORMALIZATION_FILE, export_normalization
+
+    if pkl.name == "vecnormalize.pkl":
+        npz = pkl.with_name(NORMALIZATION_FILE)
+    else:
+        npz = pkl.with_name(pkl.name.replace("_vecnormalize_", "_normalization_")).with_suffix(
+            ".npz"
+        )
+    target = folder / NORMALIZATION_FILE
+    if npz.is_file():
+        shutil.copy(npz, target)
+        return target
+    import pickle
+
+    with pkl.open("rb") as fh:
+        return export_normalization(pickle.load(fh), target)
+
+
 def candidates(run: Path) -> list[tuple[int, Path, Path | None]]:
     out = []
     for z in (run / "checkpoints").glob("ppo_*_steps.zip"):
@@ -102,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tempfile.mkdtemp(prefix="sel_"))
         shutil.copy(zip_path, tmp / "model.zip")
         if pkl is not None:
-            shutil.copy(pkl, tmp / "vecnormalize.pkl")
+            stage_normalization(pkl, tmp)
         (tmp / "metadata.yml").write_text(yaml.safe_dump(meta))
         pol: Any = make_policy(args.task, None, variant=args.variant, path=tmp)
         s = score(args.task, evaluate_policy_on(pol, args.task, cases), ref, tiebreak)
@@ -115,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     shutil.copy(best[2], out / "model.zip")
     if best[3] is not None:
         shutil.copy(best[3], out / "vecnormalize.pkl")
+        stage_normalization(best[3], out)
     wall = meta["training_wall_time_s"]
     import json
 

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from controllers.ppo import NORMALIZATION_FILE, export_normalization
 from training.config import TASK_ENV_ID, TrainConfig, load_hyperparams
 
 __all__ = ["main", "train", "build_vec_env", "parse_args", "latest_checkpoint", "VARIANTS"]
@@ -140,6 +141,29 @@ def build_vec_env(task: str, cfg: TrainConfig, variant: str, n_envs: int | None 
     return venv
 
 
+def write_run_file(path: Path, state: dict[str, Any]) -> None:
+    """Write ``run.json`` atomically (a temporary file beside it, then a rename)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(state, indent=1))
+    tmp.replace(path)
+
+
+def read_run_file(path: Path) -> dict[str, Any]:
+    """``run.json`` of a run directory, or a ValueError naming it when it is corrupt."""
+    try:
+        state = json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"corrupt run file {path} ({exc}); delete it to start over") from exc
+    if not isinstance(state, dict):
+        raise ValueError(f"corrupt run file {path} (not a JSON object); delete it to start over")
+    return state
+
+
+def checkpoint_normalization(folder: Path, step: int) -> Path:
+    """The data-only normalization file of the checkpoint at ``step`` (beside its pickle)."""
+    return folder / f"{CHECKPOINT_PREFIX}_normalization_{step}_steps.npz"
+
+
 def latest_checkpoint(out: Path) -> tuple[Path, Path | None, int] | None:
     """(model zip, VecNormalize pkl or None, step) of the newest checkpoint under ``out``."""
     folder = out / "checkpoints"
@@ -232,7 +256,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         if resume_from is None:
             raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
         if run_file.exists():
-            previous = json.loads(run_file.read_text())
+            previous = read_run_file(run_file)
             if previous.get("key") != json.loads(json.dumps(_run_key(args, cfg))):
                 raise ValueError(
                     f"--resume: {out} was trained with another task/variant/seed/config"
@@ -250,15 +274,21 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
                 raise FileNotFoundError(
                     f"--resume: checkpoint {zip_path.name} has no VecNormalize file"
                 )
-            venv = VecNormalize.load(str(pkl_path), venv)
+            try:  # this run's own checkpoint (trusted): SB3's pickle-based formats
+                venv = VecNormalize.load(str(pkl_path), venv)
+            except Exception as exc:  # noqa: BLE001 (corrupt file: one clear error)
+                raise ValueError(f"--resume: corrupt checkpoint file {pkl_path} ({exc})") from exc
             venv.training = True
-        model = PPO.load(str(zip_path), env=venv, device="cpu", tensorboard_log=args.tensorboard)
+        try:
+            model = PPO.load(
+                str(zip_path), env=venv, device="cpu", tensorboard_log=args.tensorboard
+            )
+        except Exception as exc:  # noqa: BLE001 (corrupt file: one clear error)
+            raise ValueError(f"--resume: corrupt checkpoint file {zip_path} ({exc})") from exc
         model.set_random_seed(args.seed + step)  # new env draws after the resume point
         if run_file.exists():
             prior_wall = float(
-                json.loads(run_file.read_text())
-                .get("wall_time_s_at_checkpoints", {})
-                .get(str(step), 0.0)
+                read_run_file(run_file).get("wall_time_s_at_checkpoints", {}).get(str(step), 0.0)
             )
         print(f"resuming from {zip_path} at step {model.num_timesteps}", flush=True)
     else:
@@ -292,10 +322,10 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             print(f"behaviour cloning: {bc_info}", flush=True)
     run_state = {"key": _run_key(args, cfg), "wall_time_s_at_checkpoints": {}}
     if resume_from is not None and run_file.exists():
-        run_state["wall_time_s_at_checkpoints"] = json.loads(run_file.read_text()).get(
+        run_state["wall_time_s_at_checkpoints"] = read_run_file(run_file).get(
             "wall_time_s_at_checkpoints", {}
         )
-    run_file.write_text(json.dumps(run_state, indent=1))
+    write_run_file(run_file, run_state)
     t0 = time.perf_counter()
     prior_wall += t0 - t_start  # warm start (demonstrations + cloning) counts as training time
     start_steps = model.num_timesteps
@@ -321,7 +351,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     wall = time.perf_counter() - t0
     model.save(out / "model.zip")
     if isinstance(venv, VecNormalize):
-        venv.save(str(out / "vecnormalize.pkl"))
+        venv.save(str(out / "vecnormalize.pkl"))  # SB3's format, to resume training
+        export_normalization(venv, out / NORMALIZATION_FILE)  # what policies load (data only)
     steps_done = model.num_timesteps - start_steps
     meta = {
         "task": args.task,
@@ -387,15 +418,15 @@ class _TimedCheckpoint(_callback_base()):  # type: ignore[misc]
             folder.mkdir(parents=True, exist_ok=True)
             step = self.num_timesteps
             if self.norm:  # VecNormalize first: a checkpoint counts only once its zip exists
-                self.model.get_vec_normalize_env().save(
-                    str(folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{step}_steps.pkl")
-                )
+                vn = self.model.get_vec_normalize_env()
+                vn.save(str(folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{step}_steps.pkl"))
+                export_normalization(vn, checkpoint_normalization(folder, step))
             tmp = folder / f"tmp_{step}.zip"
             self.model.save(tmp)
             tmp.replace(folder / f"{CHECKPOINT_PREFIX}_{step}_steps.zip")
             wall = self.prior_wall + time.perf_counter() - self.t0
             self.run_state["wall_time_s_at_checkpoints"][str(step)] = round(wall, 2)
-            self.run_file.write_text(json.dumps(self.run_state, indent=1))
+            write_run_file(self.run_file, self.run_state)
         return True
 
 

@@ -25,6 +25,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
 
 import aeroassist_env  # noqa: F401  (registers the ids)
+from controllers.ppo import augment_observation  # the one definition (policies use it too)
 
 __all__ = [
     "NativeVecEnv",
@@ -134,11 +135,6 @@ def make_sb3_vec_env(
 
     cls = DummyVecEnv if kind == "dummy" else SubprocVecEnv
     return cls([factory] * n_envs)
-
-
-def augment_observation(obs: np.ndarray, base_action: np.ndarray) -> np.ndarray:
-    """Residual observation: the env's observation with the base law's action appended."""
-    return np.concatenate([obs, base_action.reshape(len(obs), 1)], axis=1).astype(np.float32)
 
 
 def residual_observation_space(space: spaces.Box) -> spaces.Box:
