@@ -309,14 +309,3 @@ def run_suite(
     finally:
         bar.close()
     return runs
-
-
-def episode_arrays(ep: Episode) -> dict[str, np.ndarray]:
-    """Time histories of an episode (for figures and trajectory files)."""
-    return {
-        "time_s": ep.time_s,
-        "altitude_m": ep.altitude_m,
-        "velocity_mps": ep.velocity_mps,
-        "fpa_rad": ep.fpa_rad,
-        "eta": ep.eta,
-    }

@@ -14,11 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from itertools import product
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from aeroassist_env.cases import grid_entries, paper_entries
 
 __all__ = [
     "paper_cases",
@@ -30,39 +31,17 @@ __all__ = [
 ]
 
 
+_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad")
+
+
 def paper_cases(task: str) -> list[dict[str, float]]:
-    """The paper's entry conditions (Table 1: V = 8200, gamma = -0.02, h_f = h_i; Table 2)."""
-    if task == "pullup":
-        return [
-            {"entry_altitude_m": h * 1e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
-            for h in (100, 90, 80, 70)
-        ]
-    pairs = ((100, -0.065), (90, -0.054), (80, -0.045), (70, -0.035))
-    return [
-        {"entry_altitude_m": h * 1e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": g}
-        for h, g in pairs
-    ]
+    """The paper's entry conditions as reset options (:mod:`aeroassist_env.cases`)."""
+    return [dict(zip(_KEYS, e, strict=True)) for e in paper_entries(task)]
 
 
 def grid_cases(task: str) -> list[dict[str, float]]:
-    """A grid over the task's default entry envelope (edges included)."""
-    alts = np.arange(70e3, 100e3 + 1, 5e3)
-    if task == "pullup":
-        return [
-            {"entry_altitude_m": float(h), "entry_velocity_mps": v, "entry_fpa_rad": g}
-            for h, v, g in product(alts, (8000.0, 8200.0, 8400.0), (-0.03, -0.02, -0.01))
-        ]
-    out = []
-    for h, v, dg in product(alts, (8800.0, 9200.0, 9000.0), (-0.005, 0.0, 0.005)):
-        center = -0.035 + (h - 70e3) / 30e3 * (-0.065 + 0.035)
-        out.append(
-            {
-                "entry_altitude_m": float(h),
-                "entry_velocity_mps": v,
-                "entry_fpa_rad": float(center + dg),
-            }
-        )
-    return out
+    """The 63-entry evaluation grid as reset options (:mod:`aeroassist_env.cases`)."""
+    return [dict(zip(_KEYS, e, strict=True)) for e in grid_entries(task)]
 
 
 def evaluate_policy_on(

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from aeroassist_env.cases import cruise_line_fpa_rad
+
 __all__ = ["LossTable", "build_table", "default_table_path", "GRIDS"]
 
 TABLE_DIR = Path(__file__).resolve().parent / "tables"
@@ -41,11 +43,6 @@ GRIDS = {
         "fpa_rad": np.linspace(-0.007, 0.007, 5),  # offset from the Table 2 line
     },
 }
-
-
-def cruise_line_fpa_rad(altitude_m: np.ndarray) -> np.ndarray:
-    """The Table 2 pairing of entry altitude and angle (the cruise envelope's centre line)."""
-    return -0.035 + (np.asarray(altitude_m) - 70e3) / 30e3 * (-0.065 + 0.035)
 
 
 def default_table_path(task: str) -> Path:
