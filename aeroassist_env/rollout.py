@@ -26,6 +26,7 @@ import numpy as np
 from aeroassist_env.observation import decode_observation
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.tasks import EnvConfig
+from aeroassist_env.types import Policy
 
 __all__ = ["Episode", "run_episode", "run_batch", "OpenLoopPolicy", "FINAL_KEYS"]
 
@@ -50,7 +51,7 @@ class Episode:
 
 
 def run_episode(
-    policy: Any,
+    policy: Policy,
     task: str,
     options: dict[str, Any] | None = None,
     env: gym.Env | None = None,
@@ -134,7 +135,7 @@ def _subset_options(options: dict[str, Any] | None, idx: np.ndarray, n: int) -> 
 
 
 def run_batch(
-    policy: Any,
+    policy: Policy,
     task: str,
     n: int,
     options: dict[str, Any] | None = None,

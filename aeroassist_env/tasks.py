@@ -71,6 +71,7 @@ from aeroassist_env.config import (
 )
 from aeroassist_env.dynamics import State
 from aeroassist_env.params import Model
+from aeroassist_env.types import FloatOrArray
 
 __all__ = [
     "REASONS",
@@ -112,8 +113,12 @@ HANDOFF_DISTANCE_CAP = 20.0  # normalized units (10 km of altitude at the defaul
 
 
 def cruise_altitude_m(
-    velocity_mps: Any, model: Model, xp: ModuleType = np, guess_m: Any = 70e3, iterations: int = 8
-) -> Any:
+    velocity_mps: FloatOrArray,
+    model: Model,
+    xp: ModuleType = np,
+    guess_m: FloatOrArray = 70e3,
+    iterations: int = 8,
+) -> FloatOrArray:
     """Altitude at which eta = -1 holds the vehicle at gamma = 0 with speed V (eq. 22b, exact).
 
     Solves ``ln rho(h) = ln(2 (m/S) (V/r - g/V) / (V C_L*))`` with r = R_e + h, g = mu/r^2, by
@@ -188,7 +193,9 @@ def event_values(
     return gamma, -gamma, over, crash, skip
 
 
-def handoff_margin(v: Any, gamma: Any, h: Any, cfg: EnvConfig, truth: Model) -> Any:
+def handoff_margin(
+    v: FloatOrArray, gamma: FloatOrArray, h: FloatOrArray, cfg: EnvConfig, truth: Model
+) -> FloatOrArray:
     """min(1 - |err| / tol_h, 1 - |gamma| / tol_g): >= 0 exactly on the hand-off set.
 
     ``err = h - h_cr(V)`` (truth model).  The cruise altitude, a Newton solve, is computed only
@@ -277,7 +284,7 @@ def handoff_graze(
     return out
 
 
-def handoff_distance(err_m: Any, gamma_rad: Any, cfg: EnvConfig) -> Any:
+def handoff_distance(err_m: FloatOrArray, gamma_rad: FloatOrArray, cfg: EnvConfig) -> np.ndarray:
     """Distance from the hand-off set in the normalized coordinates (|err|/tol_h, |gamma|/tol_g):
     ``hypot(max(0, |err|/tol_h - 1), max(0, |gamma|/tol_g - 1))``; 0 on the set (numpy).
 

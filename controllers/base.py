@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from types import SimpleNamespace
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +35,7 @@ from aeroassist_env.observation import (
     decode_observation,
 )
 from aeroassist_env.params import Model, nondimensional
+from aeroassist_env.types import AnyEnv, Policy
 
 __all__ = [
     "Policy",
@@ -73,20 +74,7 @@ floats = SimpleNamespace(
 either case, so each branch is written to be safe where it is not selected."""
 
 
-@runtime_checkable
-class Policy(Protocol):
-    """Anything with SB3's ``predict`` signature."""
-
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]: ...
-
-
-def env_nominal(env: Any) -> tuple[str, Model]:
+def env_nominal(env: AnyEnv) -> tuple[str, Model]:
     """(task, nominal model) of a scalar env, a wrapped env or the native vector env."""
     base = getattr(env, "unwrapped", env)
     if not hasattr(base, "nominal_model"):
