@@ -6,7 +6,7 @@
 Prints, per run, the velocity loss and success on the eight paper cases (Table 1 for the
 pull-up, Table 2 for the cruise) and summary statistics over a grid of other envelope entries;
 with ``--reference`` also the gap to another registered policy (the zero-order law, or the
-exact optimum once ``controllers.exact`` has landed).
+exact optimum).
 """
 
 from __future__ import annotations

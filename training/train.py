@@ -102,10 +102,8 @@ def _base_policy(task: str, cfg: TrainConfig) -> Any:
     """The zero-order law for the residual variant (built on the env's nominal model)."""
     import gymnasium as gym
 
-    try:
-        from controllers.zero_order import make_policy
-    except ImportError as exc:
-        raise ValueError(f"--variant residual needs controllers.zero_order: {exc}") from exc
+    from controllers.zero_order import make_policy
+
     env = gym.make(cfg.env_id, **cfg.env_kwargs)
     try:
         return make_policy(task, env)
