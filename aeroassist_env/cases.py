@@ -19,7 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from aeroassist_env.tasks import TASKS, EnvConfig
+from aeroassist_env.config import (
+    TABLE2_FPA_AT_70KM_RAD,
+    TABLE2_FPA_AT_100KM_RAD,
+    TASKS,
+    EnvConfig,
+)
 
 __all__ = [
     "Case",
@@ -164,12 +169,6 @@ PAPER_CASES: tuple[Case, ...] = (
 
 # Figure tag -> paper figure numbers (altitude, velocity, normalized lift coefficient).
 FIGURE_CASES = {"pullup": (2, 3, 4), "cruise": (5, 6, 7)}
-
-
-# The Table 2 pairing of entry altitude and angle: a straight line through its four entries
-# (-0.035 rad at 70 km to -0.065 rad at 100 km; the 80 and 90 km entries lie on it to 1e-3).
-TABLE2_FPA_AT_70KM_RAD = -0.035
-TABLE2_FPA_AT_100KM_RAD = -0.065
 
 
 def cruise_line_fpa_rad(altitude_m: Any) -> Any:

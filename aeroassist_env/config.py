@@ -113,13 +113,18 @@ class EntryEnvelope:
         return h, v, g
 
 
-# Paper envelopes: pull-up V = 8200 m/s, gamma = -0.02 rad; cruise V = 9000 m/s with gamma from
-# -0.035 rad at 70 km to -0.065 rad at 100 km (Table 2).  Both over 70-100 km.
+# The Table 2 pairing of entry altitude and angle: a straight line through its four entries
+# (the 80 and 90 km entries lie on it to 1e-3 rad); aeroassist_env.cases builds on it.
+TABLE2_FPA_AT_70KM_RAD = -0.035
+TABLE2_FPA_AT_100KM_RAD = -0.065
+
+# Paper envelopes: pull-up V = 8200 m/s, gamma = -0.02 rad; cruise V = 9000 m/s with gamma on
+# the Table 2 line.  Both over 70-100 km.
 PULLUP_ENVELOPE = EntryEnvelope()
 CRUISE_ENVELOPE = EntryEnvelope(
     velocity_mps=(8800.0, 9200.0),
-    fpa_at_low_rad=-0.035,
-    fpa_at_high_rad=-0.065,
+    fpa_at_low_rad=TABLE2_FPA_AT_70KM_RAD,
+    fpa_at_high_rad=TABLE2_FPA_AT_100KM_RAD,
     fpa_halfwidth_rad=0.005,
 )
 

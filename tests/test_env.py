@@ -9,6 +9,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import TABLE1_ENTRIES, TABLE2_ENTRIES, entry_id, entry_options
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import aeroassist_env
@@ -24,11 +25,14 @@ from aeroassist_env import (
     nondimensional,
 )
 from aeroassist_env.dynamics import eom, rk4_step
+from aeroassist_env.registration import ENV_ID
+from aeroassist_env.tasks import TASK_END_REASONS
 
-IDS = ["aeroassist_env:AeroassistPullUp-v0", "aeroassist_env:AeroassistCruise-v0"]
-PAPER_PULLUP = {"entry_altitude_m": 90e3, "entry_velocity_mps": 8200.0, "entry_fpa_rad": -0.02}
+# Pull-up, cruise v0 (the rule-specific tests below use IDS[1]) and cruise v1 (the default).
+IDS = ["aeroassist_env:AeroassistPullUp-v0", "aeroassist_env:AeroassistCruise-v0", ENV_ID["cruise"]]
+PAPER_PULLUP = entry_options(TABLE1_ENTRIES[1])  # 90 km
 TOL = EnvConfig().cruise_altitude_tol_m
-PAPER_CRUISE = {"entry_altitude_m": 70e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": -0.035}
+PAPER_CRUISE = entry_options(TABLE2_ENTRIES[3])  # 70 km
 
 
 def gamma_law(obs: np.ndarray) -> np.ndarray:
@@ -119,16 +123,8 @@ def test_different_seeds_draw_different_entries() -> None:
 def test_default_envelopes_cover_paper_cases() -> None:
     rng = np.random.default_rng(0)
     for task, cases in (
-        ("pullup", [(h, 8200.0, -0.02) for h in (70e3, 80e3, 90e3, 100e3)]),
-        (
-            "cruise",
-            [
-                (100e3, 9000, -0.065),
-                (90e3, 9000, -0.054),
-                (80e3, 9000, -0.045),
-                (70e3, 9000, -0.035),
-            ],
-        ),
+        ("pullup", TABLE1_ENTRIES),
+        ("cruise", TABLE2_ENTRIES),
     ):
         env_cfg = EnvConfig(task=task)
         h, v, g = env_cfg.entry_envelope.sample(rng, 20000)
@@ -215,12 +211,12 @@ def test_cruise_first_upward_rule_scores_the_dive_bottom() -> None:
     assert "final_eta" in res
 
 
-@pytest.mark.parametrize("h_km,fpa", [(100, -0.065), (90, -0.054), (80, -0.045), (70, -0.035)])
-def test_first_upward_crossing_is_too_low_on_paper_cases_even_at_eta_max(h_km, fpa) -> None:
+@pytest.mark.parametrize("entry", TABLE2_ENTRIES, ids=entry_id)
+def test_first_upward_crossing_is_too_low_on_paper_cases_even_at_eta_max(entry) -> None:
     """Why "apex" is the default rule: holding eta = +eta_max from entry (the hardest pull
     there is) the dive bottoms out more than the 1 km tolerance below the cruise altitude."""
     env = gym.make(IDS[1], cruise_stop="first-upward")
-    options = {"entry_altitude_m": h_km * 1e3, "entry_velocity_mps": 9000.0, "entry_fpa_rad": fpa}
+    options = entry_options(entry)
     _, info, _, _ = fly(env, options, law=lambda obs: np.array([1.0], dtype=np.float32))
     assert info["reason"] == "cruise"
     assert info["residuals"]["cruise_altitude_error_m"] < -1000.0  # far beyond the tolerance
@@ -426,7 +422,9 @@ def test_us76_truth_changes_the_flight_not_the_nominal() -> None:
     assert info_us["velocity_loss_mps"] != pytest.approx(info_exp["velocity_loss_mps"], abs=0.5)
 
 
-@pytest.mark.parametrize("env_id,options", [(IDS[0], PAPER_PULLUP), (IDS[1], PAPER_CRUISE)])
+@pytest.mark.parametrize(
+    "env_id,options", [(IDS[0], PAPER_PULLUP), (IDS[1], PAPER_CRUISE), (IDS[2], PAPER_CRUISE)]
+)
 def test_halving_control_interval_changes_loss_by_less_than_0_1_mps(env_id, options) -> None:
     """Under feedback the remaining dt-dependence is the zero-order hold of the command: first
     order in dt (halving dt halves it), and < 0.1 m/s at 1 s for a moderate-gain law.  (A law
@@ -448,7 +446,9 @@ def test_halving_control_interval_changes_loss_by_less_than_0_1_mps(env_id, opti
     assert abs(d2) < 0.75 * abs(d1) + 1e-4  # converging as dt -> 0
 
 
-@pytest.mark.parametrize("env_id,options", [(IDS[0], PAPER_PULLUP), (IDS[1], PAPER_CRUISE)])
+@pytest.mark.parametrize(
+    "env_id,options", [(IDS[0], PAPER_PULLUP), (IDS[1], PAPER_CRUISE), (IDS[2], PAPER_CRUISE)]
+)
 def test_event_location_makes_open_loop_loss_step_independent(env_id, options) -> None:
     """With the control held constant the only dt-dependence left is RK4's (tiny) error."""
     const = lambda obs: np.array([0.4], dtype=np.float32)  # noqa: E731
@@ -489,7 +489,9 @@ def test_observation_roundtrip() -> None:
 # --- vector env ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("env_id,options", [(IDS[0], PAPER_PULLUP), (IDS[1], PAPER_CRUISE)])
+@pytest.mark.parametrize(
+    "env_id,options", [(IDS[0], PAPER_PULLUP), (IDS[1], PAPER_CRUISE), (IDS[2], PAPER_CRUISE)]
+)
 def test_vector_env_equals_scalar_env(env_id, options) -> None:
     rng = np.random.default_rng(3)
     n = 4
@@ -529,12 +531,15 @@ def test_vector_env_equals_scalar_env(env_id, options) -> None:
                     info["velocity_loss_mps"], rel=1e-9
                 )
                 for k, v in info["residuals"].items():
-                    assert vinfo["residuals"][k][i] == pytest.approx(v, rel=1e-6, abs=1e-6)
+                    if isinstance(v, str):  # handoff_boundary
+                        assert vinfo["residuals"][k][i] == v
+                    else:
+                        assert vinfo["residuals"][k][i] == pytest.approx(v, rel=1e-6, abs=1e-6)
             else:
                 assert np.allclose(vobs[i], o, atol=1e-6)
         steps += 1
     reasons = [f["reason"] for f in finals]
-    assert reasons.count("exit") + reasons.count("cruise") >= 3, reasons
+    assert sum(r in TASK_END_REASONS for r in reasons) >= 3, reasons  # ended by the task's rule
 
 
 def test_vector_env_next_step_autoreset() -> None:
