@@ -244,6 +244,7 @@ def test_cli_default_suite_reduced(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("task", "entry"),
     [

@@ -294,6 +294,7 @@ def _law_observations(task, rng):
     return np.stack(rows), np.array(new)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
 @pytest.mark.parametrize("law", [zo, fo])
 def test_single_path_equals_batch_path_on_trajectory_and_random_states(task, law):

@@ -306,6 +306,7 @@ def test_numpy_scalars_in_the_config_become_python_numbers():
 # --- 5. the first-order law's single-observation path is as robust as its batch path ------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
 def test_first_order_single_path_matches_batch_path_on_random_observations(task):
     """1000 observations drawn from the observation space, fed in sequence to a single-path
@@ -372,6 +373,7 @@ def test_interrupted_run_leaves_the_previous_run_intact(tmp_path, two_runs, monk
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary left
 
 
+@pytest.mark.slow
 def test_a_new_run_replaces_the_previous_one_and_keeps_other_runs(tmp_path, two_runs):
     from eval.atomic import RUN_MANIFEST
     from eval.report import write_report
@@ -610,6 +612,7 @@ def fuzz(seed: int = 11, constructors: int = 48) -> dict[str, int]:
     return counts
 
 
+@pytest.mark.slow
 def test_fuzz_both_envs_bounded():
     counts = fuzz()
     print("fuzz counts:", counts)

@@ -65,6 +65,7 @@ def _decoded_eval(policy: PPOPolicy, task: str) -> None:
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["pullup", "cruise"])
 def test_tiny_training_checkpoints_resumes_saves_and_loads(tmp_path: Path, task: str) -> None:
     cfg = _config(tmp_path)
@@ -94,6 +95,7 @@ def test_tiny_training_checkpoints_resumes_saves_and_loads(tmp_path: Path, task:
     _decoded_eval(policy, task)
 
 
+@pytest.mark.slow
 def test_same_seed_same_result(tmp_path: Path) -> None:
 
     cfg = _config(tmp_path, n_timesteps=512)
@@ -108,6 +110,7 @@ def test_same_seed_same_result(tmp_path: Path) -> None:
     assert not all(np.array_equal(a, b) for a, b in zip(params[0], params[2], strict=True))
 
 
+@pytest.mark.slow
 def test_kill_mid_run_then_resume(tmp_path: Path) -> None:
     cfg = _config(tmp_path, checkpoint_freq=512)
     out = tmp_path / "killed"
@@ -294,6 +297,7 @@ def test_relative_reward_rescales_each_episode_by_its_entry() -> None:
         np.testing.assert_allclose(r1, r0 * weight, rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_behaviour_cloning_fits_the_exact_demonstrations(tmp_path: Path) -> None:
     """After the warm start, the deterministic policy reproduces the exact optimum's actions on
     the demonstration states (it did not before), and the log std is the configured one."""

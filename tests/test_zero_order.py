@@ -77,6 +77,7 @@ def test_quartic_18_rederived_matches_code():
         np.testing.assert_allclose(derived, code, rtol=1e-10, atol=1e-12 * scale)
 
 
+@pytest.mark.slow
 def test_cubic_29_rederived_matches_code_and_print_c1_is_a_misprint():
     poly, sol, (A1, A2, eps, g, dlt, u, n1, n2, z) = _sym_cruise_cubic()
     assert poly.degree() == 3
