@@ -99,8 +99,15 @@ class ExactPolicy(GuidancePolicy):
             "planned_velocity_loss_mps": float(sol.velocity_loss_mps),
             "planned_t_f_s": float(sol.t_f_s),
             "planned_cruise_altitude_error_m": float(sol.cruise_altitude_error_m),
+            "planned_final_fpa_rad": float(sol.states[-1, 1]) if sol.states.size else None,
             "solve_time_s": float(sol.solve_time_s),
             "iterations": int(sol.iterations),
+            # Which initial guess won (a multi-start: every start's outcome).
+            "start": sol.guess_source,
+            "starts": [
+                {"source": src, "success": ok, "velocity_loss_mps": loss}
+                for src, ok, loss in sol.starts
+            ],
         }
 
     def _solve(self, h: float, v: float, g: float, hf: float, warm: Any = None) -> ExactSolution:
