@@ -1,8 +1,8 @@
 """The scalar Gymnasium env: :class:`AeroassistEnv`, the planar equations of motion (1)
 integrated by RK4 with events located inside the step, and its task subclasses
 :class:`AeroassistPullUpEnv` (terminal condition 7a) and :class:`AeroassistCruiseEnv` (22a-b),
-whose docstrings are the envs' documentation (with the Version History); plus
-:func:`render_trajectory`.  Glue only: the physics is in :mod:`aeroassist_env.dynamics`, the
+whose docstrings are the envs' documentation (with the Version History).  Rendering is in
+:mod:`aeroassist_env.render`.  Glue only: the physics is in :mod:`aeroassist_env.dynamics`, the
 task logic in :mod:`aeroassist_env.tasks`, input checking in :mod:`aeroassist_env.inputs`; the
 native vector twin is :mod:`aeroassist_env.vector_env`.
 """
@@ -27,6 +27,7 @@ from aeroassist_env.inputs import (
     make_config,
 )
 from aeroassist_env.observation import encode_observation
+from aeroassist_env.render import TrajectoryRenderer
 from aeroassist_env.tasks import (
     REASON_CODE,
     cruise_altitude_m,
@@ -86,6 +87,7 @@ class AeroassistEnv(gym.Env):
         self._done = True
         self._max_abs_eta = 0.0
         self._history: list[tuple[float, float, float]] = []
+        self._renderer: TrajectoryRenderer | None = None
 
     # -- helpers -----------------------------------------------------------------------------
     def _target_altitude(self, v: float, iterations: int) -> float:
@@ -264,34 +266,9 @@ class AeroassistEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        return render_trajectory(self._history, self.task, self.truth_model.vehicle.eta_max)
-
-
-def render_trajectory(
-    history: list[tuple[float, float, float]], task: str, eta_max: float
-) -> np.ndarray:
-    """HxWx3 uint8 picture: altitude vs time and eta vs time (matplotlib, Agg)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    t = np.array([p[0] for p in history])
-    h = np.array([p[1] for p in history]) / 1000.0
-    eta = np.array([p[2] for p in history])
-    fig = Figure(figsize=(6.4, 4.8), dpi=80)
-    canvas = FigureCanvasAgg(fig)
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    ax1.plot(t, h, color="tab:blue")
-    ax1.set_ylabel("altitude [km]")
-    ax1.set_title(f"Aeroassist {task}")
-    ax1.grid(True, alpha=0.3)
-    ax2.step(t, eta, where="post", color="tab:red")
-    ax2.set_ylim(-eta_max * 1.05, eta_max * 1.05)
-    ax2.set_ylabel("eta = C_L / C_L*")
-    ax2.set_xlabel("time [s]")
-    ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
-    canvas.draw()
-    return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+        if self._renderer is None:  # built on first use: the figure is reused for every frame
+            self._renderer = TrajectoryRenderer(self.task, self.truth_model.vehicle.eta_max)
+        return self._renderer.frame(self._history)
 
 
 class AeroassistPullUpEnv(AeroassistEnv):

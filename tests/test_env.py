@@ -154,6 +154,27 @@ def test_render_rgb_array() -> None:
     assert env.metadata["render_fps"] > 0
 
 
+def test_render_frames_are_the_trajectory_so_far() -> None:
+    """The reused figure (blitting) leaves nothing of earlier frames: each frame equals a fresh
+    renderer's picture of the same history; both curves are drawn, in their panels."""
+    from aeroassist_env.render import TrajectoryRenderer
+
+    env = gym.make(IDS[0], render_mode="rgb_array")
+    env.reset(options=PAPER_PULLUP)
+    frames = []
+    for _ in range(120):
+        env.step(np.array([0.4], dtype=np.float32))
+        frames.append(env.render())
+    history = list(env.unwrapped._history)
+    fresh = TrajectoryRenderer("pullup", env.unwrapped.truth_model.vehicle.eta_max)
+    np.testing.assert_array_equal(frames[-1], fresh.frame(history))
+    assert not np.array_equal(frames[10], frames[-1])  # the curves grow
+    rows = frames[-1].shape[0]
+    blue = (frames[-1][..., 2] > 150) & (frames[-1][..., 0] < 100)
+    red = (frames[-1][..., 0] > 180) & (frames[-1][..., 1] < 100) & (frames[-1][..., 2] < 100)
+    assert blue[: rows // 2].sum() > 50 and red[rows // 2 :].sum() > 50
+
+
 # --- episode semantics ----------------------------------------------------------------------
 
 
