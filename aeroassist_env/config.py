@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import reprlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -98,6 +99,40 @@ class EntryEnvelope:
         _check_range("fpa_halfwidth_rad", self.fpa_halfwidth_rad, 0.0, 0.5, "EntryEnvelope")
         if not self.fpa_halfwidth_rad < 0.5:
             raise ValueError("EntryEnvelope.fpa_halfwidth_rad must be in [0, 0.5)")
+
+    @classmethod
+    def from_plain(cls, value: Any) -> EntryEnvelope:
+        """An envelope from plain YAML/JSON values: a mapping of its fields (pairs as lists),
+        or a sequence in field order; an EntryEnvelope passes through.  ValueError otherwise
+        (naming the allowed fields)."""
+        fields = tuple(cls.__dataclass_fields__)
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            spec = dict(value)
+        elif isinstance(value, list | tuple) and 1 <= len(value) <= len(fields):
+            spec = dict(zip(fields, value, strict=False))
+        else:
+            raise ValueError(
+                f"envelope must be an EntryEnvelope, a mapping of {list(fields)} or a sequence "
+                f"in that order, got {type(value).__name__}"
+            )
+        bad = sorted(set(map(str, spec)) - set(fields))
+        if bad:
+            raise ValueError(f"envelope: unknown field(s) {bad}; allowed: {list(fields)}")
+        try:
+            args = {
+                k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else float(v)
+                for k, v in spec.items()
+            }
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"envelope: fields must be numbers or pairs of numbers ({exc})"
+            ) from exc
+        for k in ("altitude_m", "velocity_mps"):
+            if k in args and (not isinstance(args[k], tuple) or len(args[k]) != 2):
+                raise ValueError(f"envelope.{k} must be a (low, high) pair, got {spec[k]!r}")
+        return cls(**args)
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> tuple[Any, Any, Any]:
         """Draw (altitude_m, velocity_mps, fpa_rad); floats when ``n`` is None, else arrays."""

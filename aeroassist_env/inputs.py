@@ -18,7 +18,12 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from aeroassist_env.config import MAX_ENTRY_VELOCITY_MPS, EnvConfig, validate_entry
+from aeroassist_env.config import (
+    MAX_ENTRY_VELOCITY_MPS,
+    EntryEnvelope,
+    EnvConfig,
+    validate_entry,
+)
 from aeroassist_env.observation import OBS_HIGH, OBS_LOW
 from aeroassist_env.params import make_atmosphere
 
@@ -79,6 +84,8 @@ def make_config(
             f"unknown env argument(s) {sorted(unknown)}; allowed: config, atmosphere, "
             f"density_scale, {sorted(EnvConfig.__dataclass_fields__)}"
         )
+    if overrides.get("envelope") is not None:  # plain YAML/JSON values (RL Zoo env_kwargs)
+        overrides["envelope"] = EntryEnvelope.from_plain(overrides["envelope"])
     if overrides:
         cfg = replace(cfg, **overrides)
     if atmosphere is not None or density_scale is not None:

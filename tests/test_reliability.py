@@ -618,3 +618,33 @@ def test_fuzz_both_envs_bounded():
     print("fuzz counts:", counts)
     assert counts["episodes"] >= 100 and counts["steps"] >= 2000
     assert counts["constructors"] >= 40 and counts["value_errors"] >= 10
+
+
+def test_envelope_from_plain_yaml_values():
+    """An env option that is a structured object (the entry envelope) is built from plain
+    YAML/JSON values, as RL Zoo's env_kwargs give it; anything else is a ValueError."""
+    import yaml
+
+    from aeroassist_env.config import EntryEnvelope
+
+    spec = yaml.safe_load(
+        "{altitude_m: [75000.0, 85000.0], velocity_mps: [8100, 8300], fpa_halfwidth_rad: 0.005}"
+    )
+    env = gym.make("aeroassist_env:AeroassistPullUp-v0", envelope=spec)
+    got = env.unwrapped.config.envelope
+    assert got == EntryEnvelope(
+        altitude_m=(75e3, 85e3), velocity_mps=(8100.0, 8300.0), fpa_halfwidth_rad=0.005
+    )
+    for _ in range(20):
+        _, info = env.reset()
+        assert 75e3 <= info["altitude_m"] <= 85e3
+    seq = gym.make("aeroassist_env:AeroassistPullUp-v0", envelope=[[75e3, 85e3], [8100, 8300]])
+    assert seq.unwrapped.config.envelope.altitude_m == (75e3, 85e3)
+    for bad, match in (
+        ("x", "envelope must be"),
+        ({"altitude": [1, 2]}, "unknown field"),
+        ({"altitude_m": 80e3}, "altitude_m must be a"),
+        ({"altitude_m": ["a", "b"]}, "numbers"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            gym.make("aeroassist_env:AeroassistPullUp-v0", envelope=bad)

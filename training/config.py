@@ -154,15 +154,10 @@ def _envelope(spec: dict[str, Any]) -> Any:
     """``env_kwargs.envelope`` written as a mapping of :class:`EntryEnvelope` fields."""
     from aeroassist_env import EntryEnvelope
 
-    fields = set(EntryEnvelope.__dataclass_fields__)
-    bad = sorted(set(spec) - fields)
-    if bad:
-        raise ValueError(f"env_kwargs.envelope: unknown field(s) {bad}; allowed: {sorted(fields)}")
-    args = {
-        k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else float(v)
-        for k, v in spec.items()
-    }
-    return EntryEnvelope(**args)
+    try:
+        return EntryEnvelope.from_plain(spec)
+    except ValueError as exc:
+        raise ValueError(f"env_kwargs.{exc}") from exc
 
 
 def load_hyperparams(path: str | Path, env_id: str) -> TrainConfig:
