@@ -34,6 +34,7 @@ from aeroassist_env.tasks import (
     event_accepted,
     event_reasons,
     event_values,
+    handoff_band_visited,
     handoff_graze,
     score_terminal,
 )
@@ -169,7 +170,7 @@ class AeroassistEnv(gym.Env):
                 ev_new = self._event_values_numpy(new)
             fired = [i for i in range(self._n_events) if ev_prev[i] < 0.0 <= ev_new[i]]
             graze = math.nan
-            if self._handoff and 0 not in fired and -1.0 < max(ev_prev[0], ev_new[0]):
+            if self._handoff and 0 not in fired and handoff_band_visited(state[2], new[2], cfg):
                 # Through the set with both ends outside it (tasks.handoff_graze).
                 graze = float(
                     handoff_graze(

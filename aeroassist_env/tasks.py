@@ -84,6 +84,7 @@ __all__ = [
     "event_reasons",
     "event_accepted",
     "handoff_distance",
+    "handoff_band_visited",
     "handoff_graze",
     "handoff_margin",
     "score_terminal",
@@ -223,6 +224,16 @@ def handoff_margin(
     return val
 
 
+def handoff_band_visited(g0: FloatOrArray, g1: FloatOrArray, cfg: EnvConfig) -> FloatOrArray:
+    """Whether a step from flight-path angle ``g0`` to ``g1`` can touch the band
+    |gamma| <= tol_g (gamma is monotone over a step): the cheap first test of
+    :func:`handoff_graze`.  Floats or numpy arrays."""
+    tol_g = cfg.cruise_fpa_tol_rad
+    if isinstance(g0, float):
+        return min(g0, g1) <= tol_g and max(g0, g1) >= -tol_g
+    return (np.minimum(g0, g1) <= tol_g) & (np.maximum(g0, g1) >= -tol_g)
+
+
 def handoff_graze(
     state0: State, state1: State, eta: np.ndarray, dt: float, cfg: EnvConfig, truth: Model
 ) -> np.ndarray:
@@ -248,7 +259,7 @@ def handoff_graze(
     n = g0.shape[0]
     out = np.full(n, np.nan)
     # Cheap prefilter: the flight-path-angle band is visited during the step.
-    visits = (np.minimum(g0, g1) <= tol_g) & (np.maximum(g0, g1) >= -tol_g)
+    visits = handoff_band_visited(g0, g1, cfg)
     idx = np.flatnonzero(visits)
     if idx.size == 0:
         return out

@@ -32,6 +32,7 @@ from aeroassist_env.tasks import (
     event_accepted,
     event_reasons,
     event_values,
+    handoff_band_visited,
     handoff_graze,
     score_terminal,
 )
@@ -201,7 +202,7 @@ class AeroassistVectorEnv(VectorEnv):
             graze = None  # per lane: a time in the step on the hand-off set (NaN: none)
             if self._handoff:
                 near = active & finite & (ev_prev[0] < 0.0) & (ev_new[0] < 0.0)
-                near &= np.maximum(ev_prev[0], ev_new[0]) > -1.0
+                near &= handoff_band_visited(state[2], new[2], cfg)
                 lanes = np.flatnonzero(near)
                 if lanes.size:
                     tau_g = handoff_graze(
@@ -224,14 +225,14 @@ class AeroassistVectorEnv(VectorEnv):
             best_state = tuple(x.copy() for x in new)
             for i, code in enumerate(self._reason_codes):
                 fired = active & finite & (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
-                dt_lane = np.full(n, self._dt)
-                if i == 0 and graze is not None:
-                    grazed = np.isfinite(graze)
+                grazed = np.isfinite(graze) if (i == 0 and graze is not None) else None
+                if grazed is not None:
                     fired |= grazed
-                    dt_lane[grazed] = graze[grazed]
                 if not fired.any():
                     continue
                 idx = np.flatnonzero(fired)
+                # Step length searched per lane: the whole step, or up to the graze time.
+                dt_lane = self._dt if grazed is None else np.where(grazed, graze, self._dt)
 
                 sub_model = model.take(idx)
 
@@ -239,7 +240,8 @@ class AeroassistVectorEnv(VectorEnv):
                     return event_values(s, cfg, self._exit_altitude[idx], m)[i]
 
                 sub = tuple(x[idx] for x in state)
-                tau, located = locate_crossing(sub, eta[idx], dt_lane[idx], event, sub_model)
+                dt_sub = dt_lane if grazed is None else dt_lane[idx]
+                tau, located = locate_crossing(sub, eta[idx], dt_sub, event, sub_model)
                 better = (tau < best_tau[idx]) & event_accepted(i, located, cfg, sub_model)
                 sel = idx[better]
                 best_tau[sel] = tau[better]
