@@ -164,7 +164,7 @@ def loss_stats(x: np.ndarray) -> dict[str, float | None]:
 _NON_RESIDUALS = ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "max_abs_eta")
 
 
-def _policy_summary(out: dict[str, np.ndarray]) -> dict[str, Any]:
+def policy_summary(out: dict[str, np.ndarray]) -> dict[str, Any]:
     success = np.asarray(out["success"], dtype=bool)
     reasons, counts = np.unique(np.asarray(out["reason"], dtype=str), return_counts=True)
     keys = [k for k in out if k not in _NON_RESIDUALS and k != "compute_s_per_step"]
@@ -280,7 +280,7 @@ def run_dispersion(
         except Exception as exc:  # noqa: BLE001  (one policy's failure must not lose the others)
             summary["policies"][name] = _failed("error", f"{type(exc).__name__}: {exc}")
             continue
-        res = _policy_summary(out)
+        res = policy_summary(out)
         res["status"] = "ok"
         res["mode"] = "open-loop replay of the nominal optimum" if name in open_loop else "feedback"
         res["wall_s"] = time.perf_counter() - t0

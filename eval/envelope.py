@@ -26,7 +26,7 @@ from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import run_batch
 from aeroassist_env.tasks import TASKS
 from eval.atomic import atomic_write_text, json_dumps
-from eval.dispersion import _policy_summary
+from eval.dispersion import policy_summary
 from eval.suite import env_settings, package_version, registry_factories
 
 __all__ = ["run_envelope", "main"]
@@ -60,7 +60,7 @@ def run_envelope(
     for name, factory in registry_factories(policies).items():
         t0 = time.perf_counter()
         out = run_batch(factory(task, env), task, n, options=options)
-        res = _policy_summary(out)
+        res = policy_summary(out)
         misses = np.flatnonzero(~out["success"])
         res["misses"] = [
             {

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 from aeroassist_env.params import Model
@@ -109,20 +110,16 @@ def solve_exact(
     if tol_g is None:
         handoff = cfg.cruise_stop == "handoff"
         tol_g = cfg.cruise_fpa_tol_rad * (1.0 - CRUISE_FPA_MARGIN) if handoff else 0.0
-    tr = _transcription(
-        task, model, n_intervals, float(cfg.floor_altitude_m), float(cfg.skip_altitude_m), opts
-    )
+
+    def nlp(o: SolverOptions) -> _Transcription:  # built on first use, then cached
+        floor, skip = float(cfg.floor_altitude_m), float(cfg.skip_altitude_m)
+        return _transcription(task, model, n_intervals, floor, skip, o)
+
     if task == "cruise" and warm_start == "auto":
-        capped = _transcription(
-            task,
-            model,
-            n_intervals,
-            float(cfg.floor_altitude_m),
-            float(cfg.skip_altitude_m),
-            replace(opts, max_iter=min(opts.max_iter, MULTISTART_MAX_ITER)),
-        )
+        capped = nlp(replace(opts, max_iter=min(opts.max_iter, MULTISTART_MAX_ITER)))
         starts = cruise_starts(entry, model, cfg)
-        return _solve_multistart(capped, tr, entry, hf, starts, tol_m, tol_g, c0)
+        return _solve_multistart(capped, lambda: nlp(opts), entry, hf, starts, tol_m, tol_g, c0)
+    tr = nlp(opts)
     if isinstance(warm_start, ExactSolution):
         guess = Guess.from_solution(warm_start) if warm_start.t_s.size else None
     elif isinstance(warm_start, Guess):
@@ -160,7 +157,7 @@ MULTISTART_MAX_ITER = 100
 
 def _solve_multistart(
     tr: _Transcription,
-    full: _Transcription,
+    full: Callable[[], _Transcription],
     entry: tuple,
     hf: float,
     guesses: list[Guess],
@@ -168,15 +165,16 @@ def _solve_multistart(
     tol_g: float,
     c0: float,
 ) -> ExactSolution:
-    """Solve from every start (``tr``: iteration-capped NLP; ``full``: the uncapped one) and
-    keep the best converged one (the cruise band makes the problem multi-modal: the set is met
-    after the climb-back on some entries, on the way up from the bottom of the dive on others).
+    """Solve from every start (``tr``: iteration-capped NLP; ``full``: builds the uncapped one)
+    and keep the best converged one (the cruise band makes the problem multi-modal: the set is
+    met after the climb-back on some entries, on the way up from the bottom of the dive on others).
     ``starts`` records every start's outcome."""
     if not guesses:
         return _no_guess(tr.task, entry, hf, time.perf_counter() - c0)
     sols = [tr.solve(entry, hf, g, tol_m, tol_g) for g in guesses]
     if not any(s.success for s in sols):  # no start converged under the cap: full effort
-        sols += [full.solve(entry, hf, g, tol_m, tol_g) for g in guesses]
+        uncapped = full()
+        sols += [uncapped.solve(entry, hf, g, tol_m, tol_g) for g in guesses]
     spent = sum(s.solve_time_s for s in sols)
     starts = tuple((s.guess_source, bool(s.success), float(s.velocity_loss_mps)) for s in sols)
     ok = [s for s in sols if s.success]
