@@ -26,22 +26,59 @@ from aeroassist_env.inputs import (
     _scalar_action,
     make_config,
 )
-from aeroassist_env.observation import encode_observation
+from aeroassist_env.observation import _encode_floats
 from aeroassist_env.render import TrajectoryRenderer
 from aeroassist_env.tasks import (
     REASON_CODE,
-    cruise_altitude_m,
+    _float_solver,
     event_accepted,
     event_reasons,
     event_values,
-    handoff_band_visited,
+    float_event_values,
     handoff_graze,
+    handoff_graze_float,
     score_terminal,
 )
 
 __all__ = ["AeroassistEnv", "AeroassistPullUpEnv", "AeroassistCruiseEnv"]
 
 _BROKEN = (math.nan,) * 4  # the scalar env's stand-in for a state math could not compute
+
+
+def _locate_crossing_float(
+    state0: tuple,
+    eta: float,
+    dt: float,
+    event: Any,
+    model: Any,
+    time_tol_s: float = 1e-7,
+    max_iter: int = 60,
+) -> tuple[float, tuple]:
+    """:func:`aeroassist_env.dynamics.locate_crossing` for one vehicle on floats: the same
+    Illinois iteration, step for step, on RK4 steps of :func:`rk4_step` with ``math``.
+    Returns (tau, state at tau)."""
+    a, b = 0.0, dt
+    fa = event(state0)
+    fb = event(rk4_step(state0, eta, b, model, math))
+    c, side = b, 0
+    for _ in range(max_iter):
+        denom = fb - fa
+        c_new = b - fb * (b - a) / denom if denom != 0.0 else 0.5 * (a + b)
+        c_new = min(max(c_new, a), b)  # np.clip (NaN stays NaN)
+        converged = abs(c_new - c) <= time_tol_s
+        c = c_new
+        if converged:
+            break
+        fc = event(rk4_step(state0, eta, c, model, math))
+        if fc >= 0.0:  # the crossing lies in [a, c]
+            if side == 1:  # Illinois: halve the value kept at the stale end
+                fa = 0.5 * fa
+            fb, b, side = fc, c, 1
+        else:
+            if side == -1:
+                fb = 0.5 * fb
+            fa, a, side = fc, c, -1
+    return c, rk4_step(state0, eta, c, model, math)
 
 
 class AeroassistEnv(gym.Env):
@@ -79,6 +116,16 @@ class AeroassistEnv(gym.Env):
         self._reasons = event_reasons(self.config)
         self._n_events = len(self._reasons)
         self._handoff = self.task == "cruise" and self.config.cruise_stop == "handoff"
+        # Constants of the step's hot path, read once (floats, bound functions).
+        cfg = self.config
+        self._eta_max = self.truth_model.vehicle.eta_max
+        self._fpa_tol = cfg.cruise_fpa_tol_rad
+        self._t_end = cfg.max_time_s - 1e-9
+        self._event_ids = tuple(range(self._n_events))
+        self._substeps = cfg.rk4_substeps
+        self._reward_scale = cfg.reward_scale_mps
+        self._floor = cfg.floor_altitude_m
+        self._bind_solvers()
         self._state = (0.0, 0.0, 0.0, 0.0)
         self._events: tuple = ()
         self._time_s = 0.0
@@ -91,18 +138,37 @@ class AeroassistEnv(gym.Env):
         self._renderer: TrajectoryRenderer | None = None
 
     # -- helpers -----------------------------------------------------------------------------
+    _SOLVERS = ("_event_fn", "_truth_solve", "_target_solve")  # closures: rebuilt, not pickled
+
+    def _bind_solvers(self) -> None:
+        """The float closures of the hot path, constants bound: tasks.event_values and
+        tasks.cruise_altitude_m (truth model; nominal for the cruise target)."""
+        self._event_fn = float_event_values(self.config, self.truth_model)
+        self._truth_solve = _float_solver(self.truth_model)
+        self._target_solve = None if self.task == "pullup" else _float_solver(self.nominal_model)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for name in self._SOLVERS:
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_solvers()
+
     def _target_altitude(self, v: float, iterations: int) -> float:
         if self.task == "pullup":
             return self._exit_altitude
-        try:
-            h = cruise_altitude_m(v, self.nominal_model, math, self._target, iterations)
+        try:  # tasks.cruise_altitude_m(v, nominal, math, self._target, iterations)
+            h = self._target_solve(v, self._target, iterations)  # type: ignore[misc]
         except (ArithmeticError, ValueError):  # an extreme speed: numpy would give NaN
             h = math.nan
         return h if math.isfinite(h) else self.config.floor_altitude_m
 
     def _obs(self) -> np.ndarray:
         _, v, g, h = self._state
-        return encode_observation(h, v, g, self._target, self._time_s)
+        return _encode_floats(h, v, g, self._target, self._time_s)
 
     def _step_info(self, eta: float) -> dict[str, Any]:
         rng, v, g, h = self._state
@@ -127,7 +193,7 @@ class AeroassistEnv(gym.Env):
         self._exit_altitude = hf
         self._target = 70e3
         self._target = self._target_altitude(v, 8)
-        self._events = event_values(self._state, self.config, hf, self.truth_model)
+        self._events = self._event_fn(self._state, hf)  # tasks.event_values
         self._done = False
         self._max_abs_eta = 0.0
         self._history = [(0.0, h, math.nan)]
@@ -138,76 +204,126 @@ class AeroassistEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._done:
             raise RuntimeError("step() called on a finished episode: call reset() first")
-        a = _scalar_action(action)
-        cfg, model = self.config, self.truth_model
-        eta = a * model.vehicle.eta_max
-        self._max_abs_eta = max(self._max_abs_eta, abs(eta))
-        v_before = self._state[1]
+        # The hot path: constants read once (__init__), floats throughout, the physics in
+        # dynamics.rk4_step, the events in tasks.float_event_values.
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+            a = action.item()  # inputs._scalar_action's fast path, inlined
+            if type(a) is not float:  # longdouble
+                a = float(a)
+            if not -1.0 <= a <= 1.0:
+                if not math.isfinite(a):
+                    raise ValueError(f"action must be finite, got {action!r}")
+                a = -1.0 if a < -1.0 else 1.0
+        else:
+            a = _scalar_action(action)
+        eta = a * self._eta_max
+        if abs(eta) > self._max_abs_eta:
+            self._max_abs_eta = abs(eta)
         state = self._state
+        v_before = state[1]
         ev_prev = self._events  # the event values of the current state, kept from last step
+        model, dt, hf, time_s = self.truth_model, self._dt, self._exit_altitude, self._time_s
+        v_max, h_lo, h_hi, event_fn = self._v_max, self._h_lo, self._h_hi, self._event_fn
+        isfinite = math.isfinite
         reason = ""
         if self._handoff and ev_prev[0] >= 0.0:
             # Entered (reset) inside the hand-off set: nothing to guide, hand off at once.
             reason = "cruise"
-        for _ in range(0 if reason else cfg.rk4_substeps):
+        for _ in range(0 if reason else self._substeps):
             try:
-                new = rk4_step(state, eta, self._dt, model, math)
+                new = rk4_step(state, eta, dt, model, math)
             except (ArithmeticError, ValueError):  # math's overflow / domain / zero division
                 new = _BROKEN
             if not (
-                0.0 < new[1] <= self._v_max
-                and self._h_lo <= new[3] <= self._h_hi
-                and math.isfinite(new[2])
-                and math.isfinite(new[0])
+                0.0 < new[1] <= v_max
+                and h_lo <= new[3] <= h_hi
+                and isfinite(new[2])
+                and isfinite(new[0])
             ):
                 # Integration broke down (e.g. V -> 0; a non-finite state, where math raises
                 # and numpy gives inf/NaN; or one no flight reaches, _flyable_box): "crash".
                 reason = "crash"
                 break
             try:
-                ev_new = event_values(new, cfg, self._exit_altitude, model)
+                ev_new = event_fn(new, hf)  # tasks.event_values on floats
             except (ArithmeticError, ValueError):
                 ev_new = self._event_values_numpy(new)
-            fired = [i for i in range(self._n_events) if ev_prev[i] < 0.0 <= ev_new[i]]
+            fired = None
+            for i in self._event_ids:
+                if ev_prev[i] < 0.0 <= ev_new[i]:
+                    if fired is None:
+                        fired = [i]
+                    else:
+                        fired.append(i)
             graze = math.nan
-            if self._handoff and 0 not in fired and handoff_band_visited(state[2], new[2], cfg):
-                # Through the set with both ends outside it (tasks.handoff_graze).
-                graze = float(
+            if self._handoff and (fired is None or fired[0] != 0):
+                g0, g1, tol = state[2], new[2], self._fpa_tol
+                if (g0 if g0 < g1 else g1) <= tol and (g1 if g0 < g1 else g0) >= -tol:
+                    # The band is visited (tasks.handoff_band_visited): through the set with
+                    # both ends outside it (tasks.handoff_graze)?
+                    graze = self._graze(state, new, eta)
+                    if isfinite(graze):
+                        fired = [0] if fired is None else fired + [0]
+            if fired is not None:
+                reason, tau, located = self._locate(state, eta, fired, graze)
+                if reason:
+                    time_s += tau
+                    state = located
+                    break
+            state, ev_prev = new, ev_new
+            time_s += dt
+        self._state = state
+        self._events = ev_prev
+        self._time_s = time_s
+        terminated = reason != ""
+        truncated = not terminated and time_s >= self._t_end
+        if truncated:
+            reason = "timeout"
+        rng, v, g, h = state
+        target = self._target
+        if self._target_solve is not None:  # the cruise target (the pull-up's is fixed)
+            try:  # self._target_altitude(v, _TARGET_ITERATIONS)
+                target = self._target_solve(v, target, _TARGET_ITERATIONS)
+            except (ArithmeticError, ValueError):  # an extreme speed: numpy would give NaN
+                target = math.nan
+            if not isfinite(target):
+                target = self._floor
+            self._target = target
+        reward = -(v_before - v) / self._reward_scale
+        info = {
+            "altitude_m": h,
+            "velocity_mps": v,
+            "fpa_rad": g,
+            "range_m": rng,
+            "time_s": time_s,
+            "eta": eta,
+        }
+        self._history.append((time_s, h, eta))
+        if reason:
+            self._done = True
+            final = self._final_info(eta, reason)
+            reward -= final["penalty_mps"] / self._reward_scale
+            info.update(final)
+        return _encode_floats(h, v, g, target, time_s), reward, terminated, truncated, info
+
+    def _graze(self, state: tuple, new: tuple, eta: float) -> float:
+        """tasks.handoff_graze of one step on floats (numpy where math raised)."""
+        try:
+            return handoff_graze_float(
+                state, new, eta, self._dt, self.config, self.truth_model, self._truth_solve
+            )
+        except (ArithmeticError, ValueError):
+            with np.errstate(all="ignore"):
+                return float(
                     handoff_graze(
                         tuple(np.array([x]) for x in state),
                         tuple(np.array([x]) for x in new),
                         np.array([eta]),
                         self._dt,
-                        cfg,
-                        model,
+                        self.config,
+                        self.truth_model,
                     )[0]
                 )
-                if math.isfinite(graze):
-                    fired.append(0)
-            if fired:
-                reason, tau, located = self._locate(state, eta, fired, graze)
-                if reason:
-                    self._time_s += tau
-                    state = located
-                    break
-            state, ev_prev = new, ev_new
-            self._time_s += self._dt
-        self._state = state
-        self._events = ev_prev
-        terminated = reason != ""
-        truncated = not terminated and self._time_s >= cfg.max_time_s - 1e-9
-        if truncated:
-            reason = "timeout"
-        self._target = self._target_altitude(state[1], _TARGET_ITERATIONS)
-        reward = -(v_before - state[1]) / cfg.reward_scale_mps
-        info = self._step_info(eta)
-        self._history.append((self._time_s, state[3], eta))
-        if reason:
-            self._done = True
-            final = self._final_info(eta, reason)
-            reward -= final["penalty_mps"] / cfg.reward_scale_mps
-            info.update(final)
-        return self._obs(), reward, terminated, truncated, info
 
     def _event_values_numpy(self, state: tuple) -> tuple:
         """Event values where ``math`` raised on an extreme (finite) state: the numpy values
@@ -226,18 +342,38 @@ class AeroassistEnv(gym.Env):
     ) -> tuple[str, float, tuple]:
         """Earliest accepted event among ``fired``: (reason or "" if none, tau, located state).
         ``graze_s``: a time inside the step at which the state is on the hand-off set (event 0
-        is then sought in [0, graze_s])."""
-        arrays = tuple(np.array([x]) for x in state)
+        is then sought in [0, graze_s]).  On floats (:func:`_locate_crossing_float`); on numpy
+        arrays (:func:`aeroassist_env.dynamics.locate_crossing`) where math raised."""
+        try:
+            return self._locate_with(state, eta, fired, graze_s, True)
+        except (ArithmeticError, ValueError):
+            with np.errstate(all="ignore"):
+                return self._locate_with(state, eta, fired, graze_s, False)
+
+    def _locate_with(
+        self, state: tuple, eta: float, fired: list[int], graze_s: float, floats: bool
+    ) -> tuple[str, float, tuple]:
+        cfg, truth, hf = self.config, self.truth_model, self._exit_altitude
+        arrays = None if floats else tuple(np.array([x]) for x in state)
         best = (math.inf, "", state)
         for i in fired:
+            dt = graze_s if (i == 0 and math.isfinite(graze_s)) else self._dt
+            if floats:
+
+                def event_f(s: tuple, i: int = i) -> float:
+                    return self._event_fn(s, hf)[i]
+
+                tau, located = _locate_crossing_float(state, eta, dt, event_f, truth)
+                if tau < best[0] and event_accepted(i, located, cfg, truth):
+                    best = (tau, self._reasons[i], located)
+                continue
 
             def event(s: tuple, i: int = i) -> np.ndarray:
-                return event_values(s, self.config, self._exit_altitude, self.truth_model)[i]
+                return event_values(s, cfg, hf, truth)[i]
 
-            dt = graze_s if (i == 0 and math.isfinite(graze_s)) else self._dt
-            tau, located = locate_crossing(arrays, np.array([eta]), dt, event, self.truth_model)
-            if tau[0] < best[0] and event_accepted(i, located, self.config, self.truth_model)[0]:
-                best = (float(tau[0]), self._reasons[i], tuple(float(x[0]) for x in located))
+            tau_a, loc = locate_crossing(arrays, np.array([eta]), dt, event, truth)
+            if tau_a[0] < best[0] and event_accepted(i, loc, cfg, truth)[0]:
+                best = (float(tau_a[0]), self._reasons[i], tuple(float(x[0]) for x in loc))
         return best[1], best[0], best[2]
 
     def _final_info(self, eta: float, reason: str) -> dict[str, Any]:

@@ -68,6 +68,14 @@ def encode_observation(
     altitude_m: Any, velocity_mps: Any, fpa_rad: Any, target_altitude_m: Any, time_s: Any
 ) -> np.ndarray:
     """Normalized float32 observation of shape ``broadcast(inputs).shape + (5,)``, clipped."""
+    if (
+        isinstance(altitude_m, _SCALAR)
+        and isinstance(velocity_mps, _SCALAR)
+        and isinstance(fpa_rad, _SCALAR)
+        and isinstance(target_altitude_m, _SCALAR)
+        and isinstance(time_s, _SCALAR)
+    ):  # scalar env hot path: avoid numpy calls where possible
+        return _encode_floats(altitude_m, velocity_mps, fpa_rad, target_altitude_m, time_s)
     values = (
         (altitude_m - ALTITUDE_REF_M) / ALTITUDE_SCALE_M,
         (velocity_mps - VELOCITY_REF_MPS) / VELOCITY_SCALE_MPS,
@@ -75,22 +83,35 @@ def encode_observation(
         (target_altitude_m - ALTITUDE_REF_M) / ALTITUDE_SCALE_M,
         time_s / TIME_SCALE_S,
     )
-    a, b, c, d, e = values
-    if (
-        isinstance(a, _SCALAR)
-        and isinstance(b, _SCALAR)
-        and isinstance(c, _SCALAR)
-        and isinstance(d, _SCALAR)
-        and isinstance(e, _SCALAR)
-    ):  # scalar env hot path: avoid numpy calls where possible
-        obs = np.array(values, dtype=np.float32)
-        lo, hi = _LOW_LIST, _HIGH_LIST
-        inside = lo[0] <= a <= hi[0] and lo[1] <= b <= hi[1] and lo[2] <= c <= hi[2]
-        if inside and lo[3] <= d <= hi[3] and lo[4] <= e <= hi[4]:
-            return obs
-        return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
     obs = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values)), -1)
     obs = obs.astype(np.float32)
+    return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
+
+
+def _encode_floats(
+    altitude_m: float,
+    velocity_mps: float,
+    fpa_rad: float,
+    target_altitude_m: float,
+    time_s: float,
+    _f32: Any = np.float32,
+) -> np.ndarray:
+    """:func:`encode_observation` of real scalars (the scalar env's hot path: no type checks)."""
+    a = (altitude_m - ALTITUDE_REF_M) / ALTITUDE_SCALE_M
+    b = (velocity_mps - VELOCITY_REF_MPS) / VELOCITY_SCALE_MPS
+    c = fpa_rad / FPA_SCALE_RAD
+    d = (target_altitude_m - ALTITUDE_REF_M) / ALTITUDE_SCALE_M
+    e = time_s / TIME_SCALE_S
+    obs = np.array((a, b, c, d, e), dtype=_f32)
+    lo, hi = _LOW_LIST, _HIGH_LIST
+    if (
+        lo[0] <= a <= hi[0]
+        and lo[1] <= b <= hi[1]
+        and lo[2] <= c <= hi[2]
+        and lo[3] <= d <= hi[3]
+        and lo[4] <= e <= hi[4]
+    ):
+        return obs
     return np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
 
 
