@@ -1,20 +1,24 @@
-"""The native Gymnasium vector env: :class:`AeroassistVectorEnv`, numpy over the same physics
-function as the scalar env (the equations of motion (1), RK4, events located inside the step),
-with Gymnasium 1.x next-step autoreset, and its task subclasses (what
-``gym.make_vec(..., vectorization_mode="vector_entry_point")`` builds).  The envs'
-documentation is on the scalar classes in :mod:`aeroassist_env.env`.
+"""The native Gymnasium vector env: :class:`AeroassistVectorEnv` and its task subclasses (what
+``gym.make_vec(..., vectorization_mode="vector_entry_point")`` builds), with Gymnasium 1.x
+next-step autoreset.  Two step implementations, chosen by the ``backend`` argument: the numpy
+reference (:mod:`aeroassist_env.vector_step_numpy`, numpy over the scalar env's physics
+function: the equations of motion (1), RK4, events located inside the step) and the fused
+compiled step (:mod:`aeroassist_env.kernel`, numba).  This module holds the constructor,
+reset, the backend choice and the compiled step's Python side (argument passing and the
+``info`` dict).  The envs' documentation is on the scalar classes in :mod:`aeroassist_env.env`.
 """
 
 from __future__ import annotations
 
+import itertools
+import os
 from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from aeroassist_env.config import EnvConfig
-from aeroassist_env.dynamics import locate_crossing, rk4_step
+from aeroassist_env.config import EnvConfig, validate_entry
 from aeroassist_env.inputs import (
     _TARGET_ITERATIONS,
     _action_space,
@@ -24,25 +28,110 @@ from aeroassist_env.inputs import (
     _observation_space,
     make_config,
 )
-from aeroassist_env.observation import encode_observation
+from aeroassist_env.observation import (
+    ALTITUDE_REF_M,
+    ALTITUDE_SCALE_M,
+    FPA_SCALE_RAD,
+    OBS_HIGH,
+    OBS_LOW,
+    TIME_SCALE_S,
+    VELOCITY_REF_MPS,
+    VELOCITY_SCALE_MPS,
+    encode_observation,
+)
+from aeroassist_env.params import ExponentialAtmosphere, Model, Planet, Vehicle
 from aeroassist_env.tasks import (
+    _OVERSHOOT_FPA_WEIGHT_M,
+    HANDOFF_BOUNDARIES,
+    HANDOFF_DISTANCE_CAP,
     REASON_CODE,
     REASONS,
     cruise_altitude_m,
-    event_accepted,
     event_reasons,
     event_values,
-    handoff_band_visited,
-    handoff_graze,
-    score_terminal,
 )
+from aeroassist_env.vector_step_numpy import add_final_info, step_numpy
 
-__all__ = ["AeroassistVectorEnv", "AeroassistPullUpVectorEnv", "AeroassistCruiseVectorEnv"]
+__all__ = [
+    "BACKENDS",
+    "AeroassistVectorEnv",
+    "AeroassistPullUpVectorEnv",
+    "AeroassistCruiseVectorEnv",
+]
+
+BACKENDS = ("auto", "numba", "numpy")
+_MODES = {"handoff": 1, "apex": 2, "first-upward": 3}  # kernel.MODE_* (cruise); pull-up 0
+
+
+def _kernel_unsupported(cfg: EnvConfig) -> str | None:
+    """Why the compiled step cannot run ``cfg`` (None if it can).  Pure Python: no numba."""
+    for name, model in (("truth", cfg.truth_model), ("nominal", cfg.nominal)):
+        if type(model) is not Model or type(model.planet) is not Planet:
+            return f"the {name} model is not a plain Model with a Planet"
+        if type(model.vehicle) is not Vehicle:
+            return f"the {name} vehicle is not an aeroassist_env.Vehicle"
+        if type(model.atmosphere) is not ExponentialAtmosphere:
+            return (
+                f"the compiled step supports the exponential atmosphere only, the {name} "
+                f"model has {type(model.atmosphere).__name__}"
+            )
+    return None
+
+
+def _param_rows(model: Model, length: int) -> np.ndarray:
+    """The compiled step's parameter rows of ``model`` (columns ``kernel.PARAMS``), shape
+    ``(length, 11)``; per-lane arrays of a dispersed truth become one row per lane."""
+    veh, pl, atm = model.vehicle, model.planet, model.atmosphere
+    rho0 = atm.surface_density_kgpm3 * atm.density_scale  # as density() forms it
+    with np.errstate(divide="ignore"):
+        ln_rho0 = np.log(rho0)  # as cruise_altitude_m forms it (-inf: a vacuum)
+    cols = (
+        pl.mu_m3ps2,
+        pl.radius_m,
+        rho0,
+        atm.scale_height_m,
+        veh.mass_per_area_kgpm2,
+        veh.cd0,
+        veh.k_induced,
+        veh.cl_star,
+        veh.eta_max,
+        ln_rho0,
+        1.0 / atm.scale_height_m,
+    )
+    return np.ascontiguousarray(
+        np.stack([np.broadcast_to(np.asarray(c, dtype=float), (length,)) for c in cols], 1)
+    )
+
+
+def _resolve_backend(backend: Any, cfg: EnvConfig) -> str:
+    """The backend in force: ``"numba"`` or ``"numpy"`` (see :class:`AeroassistVectorEnv`)."""
+    if not (isinstance(backend, str) and backend in BACKENDS):
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "numpy":
+        return "numpy"
+    forced = os.environ.get("AEROASSIST_BACKEND", "")
+    if forced not in ("", "auto", "numpy"):
+        raise ValueError(
+            f"environment variable AEROASSIST_BACKEND must be 'numpy' or 'auto' (or unset), "
+            f"got {forced!r}"
+        )
+    if backend == "auto" and forced == "numpy":
+        return "numpy"
+    why = _kernel_unsupported(cfg)
+    if why is None:
+        try:
+            import numba  # noqa: F401
+        except ImportError as exc:
+            why = f"numba is not importable ({exc})"
+    if why is None:
+        return "numba"
+    if backend == "numba":
+        raise ValueError(f"backend='numba' is unavailable for this env: {why}")
+    return "numpy"
 
 
 class AeroassistVectorEnv(VectorEnv):
-    """Native batched twin of :class:`~aeroassist_env.env.AeroassistEnv`: numpy over the same
-    physics function.
+    """Native batched twin of :class:`~aeroassist_env.env.AeroassistEnv`.
 
     Gymnasium 1.x next-step autoreset: the step after an episode ends resets that sub-env
     (its action is ignored, reward 0, flags False).  For the same entry conditions and actions
@@ -53,6 +142,18 @@ class AeroassistVectorEnv(VectorEnv):
     A dispersed truth: any float parameter of ``config.truth`` may be a 1-D array of length
     ``num_envs`` (e.g. ``Vehicle(ld_max=np.array([...]))``), one value per sub-env, kept by the
     sub-env across autoresets.  The nominal model stays scalar.
+
+    ``backend``: how :meth:`step` runs.  ``"numba"``, the fused compiled step
+    (:mod:`aeroassist_env.kernel`: integration, events, reward, observation and autoreset in
+    one compiled loop; compiled at the first step, cached on disk); ``"numpy"``, the numpy
+    reference implementation; ``"auto"`` (default), numba when it is importable and the
+    kernel supports the configuration (exponential truth and nominal atmospheres, plain
+    ``Planet``/``Vehicle``; a dispersed truth is supported), else numpy.  The environment
+    variable ``AEROASSIST_BACKEND=numpy`` makes ``"auto"`` pick numpy.  The backend in force
+    is ``env.backend``.  Both give the same results (``tests/test_compiled_step.py``: 1e-9
+    relative, identical flags and reasons).  The first numba step of a process loads the
+    compiled code from numba's cache (about a second) or, the first time after an install or
+    an edit of ``kernel.py``, compiles it (10-40 s).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -66,6 +167,7 @@ class AeroassistVectorEnv(VectorEnv):
         atmosphere: str | None = None,
         density_scale: float | None = None,
         max_episode_steps: int | None = None,
+        backend: str = "auto",
         **overrides: Any,
     ) -> None:
         if not (isinstance(num_envs, int) and num_envs >= 1):
@@ -108,6 +210,95 @@ class AeroassistVectorEnv(VectorEnv):
         self._steps = np.zeros(num_envs, dtype=int)
         # Event values of the current states, carried from step to step (not recomputed).
         self._events = tuple(np.zeros(num_envs) for _ in self._reason_codes)
+        self.backend = _resolve_backend(backend, self.config)
+        if self.backend == "numba":
+            self._init_kernel()
+
+    def _init_kernel(self) -> None:
+        """Arrays the compiled step reads and writes in place (imports numba, compiles
+        nothing: that happens at the first step)."""
+        from aeroassist_env import kernel
+
+        self._kernel = kernel
+        n, cfg = self.num_envs, self.config
+        self._ev2d = np.zeros((len(self._reason_codes), n))
+        self._events = tuple(self._ev2d)  # row views: _reset_envs writes into them
+        self._reason = np.zeros(n, dtype=np.int64)
+        self._done_idx = np.zeros(n, dtype=np.int64)
+        self._pending = np.zeros(0, dtype=np.int64)  # lanes to reset at the next step
+        self._codes = np.array(self._reason_codes, dtype=np.int64)
+        self._mode = 0 if self.task == "pullup" else _MODES[cfg.cruise_stop]
+
+        self._per_lane = self.truth_model.batch_size is not None
+        self._truth_rows = _param_rows(self.truth_model, n if self._per_lane else 1)
+        self._nominal_row = _param_rows(self.nominal_model, 1)[0].copy()
+        self._cf = np.array(
+            [
+                self._dt,
+                self._v_max,
+                self._h_lo,
+                self._h_hi,
+                cfg.floor_altitude_m,
+                cfg.skip_altitude_m,
+                cfg.cruise_altitude_tol_m,
+                cfg.cruise_fpa_tol_rad,
+                cfg.cruise_overshoot_m,
+                cfg.max_time_s - 1e-9,
+                cfg.reward_scale_mps,
+                cfg.failure_penalty_mps,
+                cfg.cruise_miss_penalty_mps,
+                cfg.cruise_penalty_mps_per_km,
+                _OVERSHOOT_FPA_WEIGHT_M,
+                HANDOFF_DISTANCE_CAP,
+            ]
+        )
+        self._obs_constants = np.array(
+            [
+                ALTITUDE_REF_M,
+                ALTITUDE_SCALE_M,
+                VELOCITY_REF_MPS,
+                VELOCITY_SCALE_MPS,
+                FPA_SCALE_RAD,
+                TIME_SCALE_S,
+            ],
+            dtype=float,
+        )
+        self._obs_lo = OBS_LOW.astype(np.float32)
+        self._obs_hi = OBS_HIGH.astype(np.float32)
+        self._empty_f = np.zeros(0)
+        self._final_info_compiled = False
+        self._residual_keys = kernel.RESIDUALS[self._mode]
+        self._boundary_names = np.array((*HANDOFF_BOUNDARIES, None), dtype=object)
+        self._reason_names = np.array(REASONS, dtype=object)
+        # Autoreset draws skip validate_entry when the whole envelope passes it (each draw
+        # lies in the envelope's box); otherwise they take the validating path.
+        env = cfg.entry_envelope
+        w = env.fpa_halfwidth_rad
+        lo_g = min(env.fpa_at_low_rad, env.fpa_at_high_rad) - w
+        hi_g = max(env.fpa_at_low_rad, env.fpa_at_high_rad) + w
+        try:
+            for h, v, g in itertools.product(env.altitude_m, env.velocity_mps, (lo_g, hi_g)):
+                hf = h if cfg.exit_altitude_m is None else cfg.exit_altitude_m
+                validate_entry(cfg, float(h), float(v), float(g), float(hf))
+        except ValueError:
+            self._draws_valid = False
+        else:
+            self._draws_valid = True
+
+    def _draw_entries(self, n: int) -> tuple[np.ndarray, ...]:
+        """Entries (h, V, gamma, h_f) of ``n`` autoresets: ``_entry_from_options(cfg, None,
+        ...)``'s draws, without re-validating draws from an envelope inside the valid box."""
+        cfg = self.config
+        if not self._draws_valid:
+            return _entry_from_options(cfg, None, self.np_random, n)
+        h, v, g = cfg.entry_envelope.sample(self.np_random, n)
+        if cfg.task != "pullup":
+            hf = np.full(n, np.nan)
+        elif cfg.exit_altitude_m is None:
+            hf = h
+        else:
+            hf = np.full(n, float(cfg.exit_altitude_m))
+        return (np.asarray(h, dtype=float), np.asarray(v, dtype=float), g, hf)
 
     def _target_altitude(self, v: np.ndarray, mask: np.ndarray, iterations: int) -> None:
         if self.task == "pullup":
@@ -162,159 +353,154 @@ class AeroassistVectorEnv(VectorEnv):
         super().reset(seed=seed)
         self._reset_envs(np.ones(self.num_envs, dtype=bool), options)
         self._autoreset[:] = False
+        if self.backend == "numba":
+            self._pending = np.zeros(0, dtype=np.int64)
         info = self._step_info(np.zeros(self.num_envs))
         return self._obs(), info
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        n = self.num_envs
-        a = _check_actions(actions, n)
-        cfg, model = self.config, self.truth_model
-        eta = a * model.vehicle.eta_max
-        resetting = self._autoreset.copy()
-        eta = np.where(resetting, 0.0, eta)
-        v_before = self._state[1].copy()
-        running = ~resetting
-        reason = np.zeros(n, dtype=int)
-        state = self._state
-        ev_prev = self._events
-        if self._handoff:
-            # Entered (reset) inside the hand-off set: nothing to guide, hand off at once.
-            reason[running & (ev_prev[0] >= 0.0)] = REASON_CODE["cruise"]
-        for _ in range(cfg.rk4_substeps):
-            active = running & (reason == 0)
-            if not active.any():
-                break
-            with np.errstate(all="ignore"):  # a lane that breaks down ends below, quietly
-                new = rk4_step(state, eta, self._dt, model, np)
-                v1, h1 = new[1], new[3]
-                finite = (v1 > 0.0) & (v1 <= self._v_max) & (h1 >= self._h_lo)
-                finite &= (h1 <= self._h_hi) & np.isfinite(new[0] + new[2])
-            if not finite.all():
-                # Integration broke down (e.g. V -> 0; a non-finite state; or one no flight
-                # reaches, _flyable_box): "crash".  Those lanes keep their last state (events
-                # and the observation stay finite).
-                reason[active & ~finite] = REASON_CODE["crash"]
-                new = tuple(np.where(finite, x, s) for x, s in zip(new, state, strict=True))
-            ev_new = event_values(new, cfg, self._exit_altitude, model)
-            fired_any = np.zeros(n, dtype=bool)
-            for i in range(len(self._reason_codes)):
-                fired_any |= (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
-            graze = None  # per lane: a time in the step on the hand-off set (NaN: none)
-            if self._handoff:
-                near = active & finite & (ev_prev[0] < 0.0) & (ev_new[0] < 0.0)
-                near &= handoff_band_visited(state[2], new[2], cfg)
-                lanes = np.flatnonzero(near)
-                if lanes.size:
-                    tau_g = handoff_graze(
-                        tuple(x[lanes] for x in state),
-                        tuple(x[lanes] for x in new),
-                        eta[lanes],
-                        self._dt,
-                        cfg,
-                        model.take(lanes),
-                    )
-                    if np.isfinite(tau_g).any():
-                        graze = np.full(n, np.nan)
-                        graze[lanes] = tau_g
-                        fired_any |= np.isfinite(graze)
-            if active.all() and finite.all() and not fired_any.any():  # the common case
-                self._time_s += self._dt
-                state, ev_prev = new, ev_new
-                continue
-            best_tau = np.full(n, np.inf)
-            best_state = tuple(x.copy() for x in new)
-            for i, code in enumerate(self._reason_codes):
-                fired = active & finite & (ev_prev[i] < 0.0) & (ev_new[i] >= 0.0)
-                grazed = np.isfinite(graze) if (i == 0 and graze is not None) else None
-                if grazed is not None:
-                    fired |= grazed
-                if not fired.any():
-                    continue
-                idx = np.flatnonzero(fired)
-                # Step length searched per lane: the whole step, or up to the graze time.
-                dt_lane = self._dt if grazed is None else np.where(grazed, graze, self._dt)
+        a = _check_actions(actions, self.num_envs)
+        if self.backend == "numba":
+            return self._step_numba(a)
+        return step_numpy(self, a)
 
-                sub_model = model.take(idx)
-
-                def event(s: tuple, i: int = i, idx: np.ndarray = idx, m=sub_model) -> np.ndarray:
-                    return event_values(s, cfg, self._exit_altitude[idx], m)[i]
-
-                sub = tuple(x[idx] for x in state)
-                dt_sub = dt_lane if grazed is None else dt_lane[idx]
-                tau, located = locate_crossing(sub, eta[idx], dt_sub, event, sub_model)
-                better = (tau < best_tau[idx]) & event_accepted(i, located, cfg, sub_model)
-                sel = idx[better]
-                best_tau[sel] = tau[better]
-                reason[sel] = code
-                for comp, loc in zip(best_state, located, strict=True):
-                    comp[sel] = loc[better]
-            stepped = active & finite
-            ended = np.isfinite(best_tau)
-            self._time_s += np.where(stepped, np.where(ended, best_tau, self._dt), 0.0)
-            state = tuple(np.where(stepped, b, s) for b, s in zip(best_state, state, strict=True))
-            ev_prev = tuple(np.where(stepped, e, p) for e, p in zip(ev_new, ev_prev, strict=True))
-        self._state = state
-        self._events = tuple(np.array(e, dtype=float) for e in ev_prev)  # writable copies
-        terminated = reason != 0
-        self._steps += running
-        out_of_time = self._time_s >= cfg.max_time_s - 1e-9
-        if self.max_episode_steps is not None:
-            out_of_time |= self._steps >= self.max_episode_steps
-        truncated = running & ~terminated & out_of_time
-        reason[truncated] = REASON_CODE["timeout"]
-        self._max_abs_eta = np.where(running, np.maximum(self._max_abs_eta, np.abs(eta)), 0.0)
-        self._target_altitude(state[1], running, _TARGET_ITERATIONS)
-        reward = np.where(running, -(v_before - state[1]) / cfg.reward_scale_mps, 0.0)
-        info = self._step_info(eta)
-        done = terminated | truncated
-        if done.any():
-            reward -= self._add_final_info(info, done, eta, reason) / cfg.reward_scale_mps
-        if resetting.any():
-            self._reset_envs(resetting, None)
-        self._autoreset = done
-        return self._obs(), reward, terminated, truncated, info
-
-    def _add_final_info(
-        self, info: dict[str, Any], done: np.ndarray, eta: np.ndarray, reason: np.ndarray
-    ) -> np.ndarray:
-        """Put the end-of-episode keys (masked by ``done``) into ``info``; return penalties."""
-        idx = np.flatnonzero(done)
-        scored = score_terminal(
-            tuple(x[idx] for x in self._state),
-            eta[idx],
-            reason[idx],
-            self.config,
-            self._entry_velocity[idx],
-            self._exit_altitude[idx],
-            self.truth_model.take(idx),
+    def _step_numba(
+        self, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """The compiled step (:func:`aeroassist_env.kernel.step`); Python only draws the
+        autoreset entries and builds ``info``."""
+        n, cfg = self.num_envs, self.config
+        pend = self._pending
+        if pend.size:
+            h, v, g, hf = self._draw_entries(pend.size)
+        else:
+            h = v = g = hf = self._empty_f
+        obs = np.empty((n, 5), dtype=np.float32)
+        reward = np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        truncated = np.empty(n, dtype=bool)
+        per_step = np.empty((6, n))
+        rng, vel, fpa, alt = self._state
+        ndone = self._kernel.step(
+            a,
+            pend,
+            h,
+            v,
+            g,
+            hf,
+            rng,
+            vel,
+            fpa,
+            alt,
+            self._time_s,
+            self._entry_velocity,
+            self._exit_altitude,
+            self._target,
+            self._max_abs_eta,
+            self._steps,
+            self._autoreset,
+            self._ev2d,
+            self._truth_rows,
+            self._per_lane,
+            self._nominal_row,
+            self._cf,
+            self._mode,
+            cfg.rk4_substeps,
+            _TARGET_ITERATIONS,
+            -1 if self.max_episode_steps is None else int(self.max_episode_steps),
+            self._codes,
+            self._obs_constants,
+            self._obs_lo,
+            self._obs_hi,
+            obs,
+            reward,
+            terminated,
+            truncated,
+            self._reason,
+            per_step,
+            self._done_idx,
         )
-        n = self.num_envs
-
-        def full(values: np.ndarray, fill: Any, dtype: Any) -> np.ndarray:
-            out = np.full(n, fill, dtype=dtype)
-            out[idx] = values
-            return out
-
-        info["velocity_loss_mps"] = full(scored.pop("velocity_loss_mps"), np.nan, float)
-        info["maneuver_time_s"] = full(self._time_s[idx], np.nan, float)
-        info["success"] = full(scored.pop("success"), False, bool)
-        info["reason"] = full(
-            np.array([REASONS[c] for c in reason[idx]], dtype=object), None, object
-        )
-        penalty = full(scored.pop("penalty_mps"), 0.0, float)
-        info["penalty_mps"] = penalty
-        info["max_abs_eta"] = full(self._max_abs_eta[idx], np.nan, float)
-        residuals = {
-            k: full(v, None, object) if v.dtype == object else full(v, np.nan, float)
-            for k, v in scored.items()
+        ones = np.ones(n, dtype=bool)
+        info = {
+            "altitude_m": per_step[0],
+            "velocity_mps": per_step[1],
+            "fpa_rad": per_step[2],
+            "range_m": per_step[3],
+            "time_s": per_step[4],
+            "eta": per_step[5],
+            "_altitude_m": ones,
+            "_velocity_mps": ones,
+            "_fpa_rad": ones,
+            "_range_m": ones,
+            "_time_s": ones,
+            "_eta": ones,
         }
-        residuals.update({f"_{k}": done.copy() for k in scored})
+        if ndone:
+            self._pending = self._done_idx[:ndone].copy()
+            self._final_info_numba(info, terminated | truncated, per_step[5], reward)
+        else:
+            self._pending = self._done_idx[:0].copy()
+            if not self._final_info_compiled:  # compile it now, not at the first episode end
+                self._final_info_numba({}, terminated, per_step[5], reward)
+        self._final_info_compiled = True
+        return obs, reward, terminated, truncated, info
+
+    def _final_info_numba(
+        self, info: dict[str, Any], done: np.ndarray, eta: np.ndarray, reward: np.ndarray
+    ) -> None:
+        """:meth:`_add_final_info` for the compiled step (:func:`kernel.final_info`: the
+        terminal scoring of the ended lanes, compiled); subtracts the penalties from
+        ``reward``."""
+        n, idx = self.num_envs, self._pending
+        keys = self._residual_keys
+        out = np.empty((4 + len(keys), n))
+        success = np.empty(n, dtype=bool)
+        boundary = np.empty(n, dtype=np.int8)
+        _, vel, fpa, alt = self._state
+        self._kernel.final_info(
+            idx,
+            idx.size,
+            vel,
+            fpa,
+            alt,
+            self._time_s,
+            self._entry_velocity,
+            self._exit_altitude,
+            self._max_abs_eta,
+            eta,
+            self._reason,
+            self._truth_rows,
+            self._per_lane,
+            self._cf,
+            self._mode,
+            out,
+            success,
+            boundary,
+            reward,
+        )
+        reason = np.full(n, None, dtype=object)
+        reason[idx] = self._reason_names[self._reason[idx]]
+        info["velocity_loss_mps"] = out[0]
+        info["maneuver_time_s"] = out[1]
+        info["success"] = success
+        info["reason"] = reason
+        info["penalty_mps"] = out[2]
+        info["max_abs_eta"] = out[3]
+        residuals: dict[str, Any] = {k: out[4 + j] for j, k in enumerate(keys)}
+        if self._handoff:
+            residuals["handoff_boundary"] = self._boundary_names[boundary]
+        residuals.update({f"_{k}": done.copy() for k in residuals})
         info["residuals"] = residuals
         for key in ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "penalty_mps"):
             info[f"_{key}"] = done.copy()
         info["_max_abs_eta"] = done.copy()
         info["_residuals"] = done.copy()
-        return penalty
+
+    def _add_final_info(
+        self, info: dict[str, Any], done: np.ndarray, eta: np.ndarray, reason: np.ndarray
+    ) -> np.ndarray:
+        """The end-of-episode keys of the numpy step (:func:`vector_step_numpy.add_final_info`)."""
+        return add_final_info(self, info, done, eta, reason)
 
 
 class AeroassistPullUpVectorEnv(AeroassistVectorEnv):
