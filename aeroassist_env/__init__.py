@@ -12,6 +12,7 @@ maps each task to its current id; it is the one definition every layer imports::
 """
 
 from aeroassist_env.config import CRUISE_ENVELOPE, PULLUP_ENVELOPE, EntryEnvelope, EnvConfig
+from aeroassist_env.cruise_altitude import cruise_altitude_m
 from aeroassist_env.dynamics import eom, locate_crossing, rk4_step
 from aeroassist_env.env import AeroassistCruiseEnv, AeroassistEnv, AeroassistPullUpEnv
 from aeroassist_env.inputs import OPTION_KEYS, make_config
@@ -26,7 +27,6 @@ from aeroassist_env.params import (
     make_atmosphere,
     nondimensional,
 )
-from aeroassist_env.tasks import cruise_altitude_m
 from aeroassist_env.vector_env import (
     AeroassistCruiseVectorEnv,
     AeroassistPullUpVectorEnv,

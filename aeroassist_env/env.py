@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from aeroassist_env.config import EnvConfig
+from aeroassist_env.cruise_altitude import float_solver
 from aeroassist_env.dynamics import locate_crossing, rk4_step
 from aeroassist_env.inputs import (
     _TARGET_ITERATIONS,
@@ -30,7 +31,6 @@ from aeroassist_env.observation import _encode_floats
 from aeroassist_env.render import TrajectoryRenderer
 from aeroassist_env.tasks import (
     REASON_CODE,
-    _float_solver,
     event_accepted,
     event_reasons,
     event_values,
@@ -142,10 +142,10 @@ class AeroassistEnv(gym.Env):
 
     def _bind_solvers(self) -> None:
         """The float closures of the hot path, constants bound: tasks.event_values and
-        tasks.cruise_altitude_m (truth model; nominal for the cruise target)."""
+        cruise_altitude.cruise_altitude_m (truth model; nominal for the cruise target)."""
         self._event_fn = float_event_values(self.config, self.truth_model)
-        self._truth_solve = _float_solver(self.truth_model)
-        self._target_solve = None if self.task == "pullup" else _float_solver(self.nominal_model)
+        self._truth_solve = float_solver(self.truth_model)
+        self._target_solve = None if self.task == "pullup" else float_solver(self.nominal_model)
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -160,7 +160,7 @@ class AeroassistEnv(gym.Env):
     def _target_altitude(self, v: float, iterations: int) -> float:
         if self.task == "pullup":
             return self._exit_altitude
-        try:  # tasks.cruise_altitude_m(v, nominal, math, self._target, iterations)
+        try:  # cruise_altitude.cruise_altitude_m(v, nominal, math, self._target, iterations)
             h = self._target_solve(v, self._target, iterations)  # type: ignore[misc]
         except (ArithmeticError, ValueError):  # an extreme speed: numpy would give NaN
             h = math.nan

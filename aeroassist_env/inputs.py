@@ -30,7 +30,7 @@ from aeroassist_env.params import make_atmosphere
 __all__ = ["OPTION_KEYS", "DENSITY_SCALE_RANGE", "make_config"]
 
 OPTION_KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad", "exit_altitude_m")
-# Warm-started steps (tasks.cruise_altitude_m: Newton with analytic slope, Halley-corrected) for
+# Warm-started steps (cruise_altitude_m: Newton with analytic slope, Halley-corrected) for
 # the cruise target in the observation, per control step: the speed changes by a few m/s per step
 # and ln(rho) is linear in h (exponential model), so one step is converged to < 1e-6 m
 # (tests/test_cruise_altitude.py).

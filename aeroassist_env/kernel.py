@@ -18,7 +18,7 @@ definition, :func:`aeroassist_env.dynamics.eom`, which is generic over an array 
   at random states and controls to 1e-12 relative
   (``test_kernel_eom_and_rk4_equal_dynamics``);
 * :func:`cruise_altitude`, eq. (22b): the iteration of
-  :func:`aeroassist_env.tasks.cruise_altitude_m` on
+  :func:`aeroassist_env.cruise_altitude.cruise_altitude_m` on
   ``f(h) = ln rho(h) - ln(2 (m/S) (V/r - mu/(r^2 V)) / (V C_L*))`` (analytic slope, warm
   start, NaN where the need is <= 0), equal to it at random speeds and guesses
   (``test_kernel_cruise_altitude_equals_tasks``);
@@ -163,9 +163,9 @@ def rk4(x0, x1, x2, x3, eta, dt, p):
 @njit
 def cruise_altitude(v, guess, iterations, p):
     """Cruise altitude (22b) at speed ``v``: at most ``iterations`` steps from ``guess`` of
-    :func:`aeroassist_env.tasks.cruise_altitude_m` (analytic slope, Halley's step, Newton's
-    where Halley's correction is large; stop once a step is below 1e-6 m); NaN where the need
-    is <= 0 (V below circular speed)."""
+    :func:`~aeroassist_env.cruise_altitude.cruise_altitude_m` (analytic slope, Halley's step,
+    Newton's where Halley's correction is large; stop once a step is below 1e-6 m); NaN where
+    the need is <= 0 (V below circular speed)."""
     mu, re, ms, cls, ln_rho0, inv_h = p[0], p[1], p[4], p[7], p[9], p[10]
     v2 = v * v
     c = 2.0 * ms / (v2 * cls)  # need = c (V^2 r - mu) / r^2

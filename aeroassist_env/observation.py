@@ -14,8 +14,8 @@ index meaning                        unit      normalization
 
 The target altitude is the exit altitude h_f for the pull-up, and for the cruise task the
 cruise altitude implied by the current speed under the *nominal* model (what the vehicle knows
-on board; see :func:`aeroassist_env.tasks.cruise_altitude_m`).  float32 resolves altitude to
-~3 mm, speed to ~0.2 mm/s and the flight-path angle to ~1e-8 rad.
+on board; see :func:`~aeroassist_env.cruise_altitude.cruise_altitude_m`).  float32 resolves
+altitude to ~3 mm, speed to ~0.2 mm/s and the flight-path angle to ~1e-8 rad.
 """
 
 from __future__ import annotations

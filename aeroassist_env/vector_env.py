@@ -19,6 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from aeroassist_env.config import EnvConfig, validate_entry
+from aeroassist_env.cruise_altitude import cruise_altitude_m
 from aeroassist_env.inputs import (
     _TARGET_ITERATIONS,
     _action_space,
@@ -46,7 +47,6 @@ from aeroassist_env.tasks import (
     HANDOFF_DISTANCE_CAP,
     REASON_CODE,
     REASONS,
-    cruise_altitude_m,
     event_reasons,
     event_values,
 )

@@ -24,11 +24,11 @@ import numpy as np  # noqa: E402
 
 import aeroassist_env  # noqa: E402, F401
 from aeroassist_env.cases import paper_entries  # noqa: E402
+from aeroassist_env.cruise_altitude import cruise_altitude_m  # noqa: E402
 from aeroassist_env.observation import encode_observation  # noqa: E402
 from aeroassist_env.params import Model  # noqa: E402
 from aeroassist_env.registration import ENV_ID  # noqa: E402
 from aeroassist_env.rollout import run_episode  # noqa: E402
-from aeroassist_env.tasks import cruise_altitude_m  # noqa: E402
 from controllers import first_order, zero_order  # noqa: E402
 
 _KEYS = ("entry_altitude_m", "entry_velocity_mps", "entry_fpa_rad")

@@ -24,11 +24,12 @@ from typing import Any
 import numpy as np
 
 from aeroassist_env.cases import Case, paper_cases
+from aeroassist_env.cruise_altitude import cruise_altitude_m
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.observation import encode_observation
 from aeroassist_env.params import ExponentialAtmosphere, Model
 from aeroassist_env.rollout import run_episode
-from aeroassist_env.tasks import CRUISE_V0_KWARGS, cruise_altitude_m
+from aeroassist_env.tasks import CRUISE_V0_KWARGS
 from controllers.zero_order import SWITCH_K
 
 __all__ = [

@@ -3,8 +3,8 @@ its numpy reference (``backend="numpy"``): the same observations, rewards, flags
 ``info`` over episodes with many autoresets, on every task and stopping rule, a dispersed truth
 and several RK4 steps per control step; the kernel's restated physics against the project's
 one definition (:func:`aeroassist_env.dynamics.eom`,
-:func:`aeroassist_env.tasks.cruise_altitude_m`); the backend choice and its errors; no numba
-at ``import aeroassist_env``."""
+:func:`~aeroassist_env.cruise_altitude.cruise_altitude_m`); the backend choice and its errors;
+no numba at ``import aeroassist_env``."""
 
 from __future__ import annotations
 
@@ -17,10 +17,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from aeroassist_env.cruise_altitude import cruise_altitude_m
 from aeroassist_env.dynamics import eom, rk4_step
 from aeroassist_env.params import ExponentialAtmosphere, Model, Planet, Vehicle
 from aeroassist_env.registration import ENV_ID
-from aeroassist_env.tasks import CRUISE_V0_KWARGS, REASONS, EnvConfig, cruise_altitude_m
+from aeroassist_env.tasks import CRUISE_V0_KWARGS, REASONS, EnvConfig
 from aeroassist_env.vector_env import AeroassistVectorEnv, _param_rows
 
 numba = pytest.importorskip("numba")
@@ -71,7 +72,7 @@ def test_kernel_eom_and_rk4_equal_dynamics(model) -> None:
 
 
 def test_kernel_cruise_altitude_equals_tasks() -> None:
-    """The kernel's cruise altitude (22b) equals tasks.cruise_altitude_m (numpy), NaN where
+    """The kernel's cruise altitude (22b) equals cruise_altitude_m (numpy), NaN where
     there is none (below circular speed)."""
     rng = np.random.default_rng(6)
     for model in MODELS:

@@ -1,4 +1,4 @@
-"""The cruise altitude (eq. 22b, :func:`aeroassist_env.tasks.cruise_altitude_m`) against an
+"""The cruise altitude (eq. 22b, :mod:`aeroassist_env.cruise_altitude`) against an
 independent solution: the paper's condition written out here, (1/2) rho(h) V S C_L*/m = V/r - g/V
 with r = R_e + h, g = mu/r^2, solved by bracketing (scipy's brentq) on its logarithm.  Cold
 starts with the default iterations, warm starts with one iteration per control step (the envs'
@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from aeroassist_env.cruise_altitude import cruise_altitude_m
 from aeroassist_env.dynamics import rk4_step
 from aeroassist_env.inputs import _TARGET_ITERATIONS
 from aeroassist_env.params import (
@@ -24,7 +25,6 @@ from aeroassist_env.params import (
 )
 from aeroassist_env.tasks import (
     EnvConfig,
-    cruise_altitude_m,
     event_values,
     float_event_values,
     handoff_graze,

@@ -28,9 +28,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from aeroassist_env.cruise_altitude import cruise_altitude_m
 from aeroassist_env.dynamics import eom, rk4_step
 from aeroassist_env.params import Model
-from aeroassist_env.tasks import EnvConfig, cruise_altitude_m
+from aeroassist_env.tasks import EnvConfig
 
 if TYPE_CHECKING:
     from controllers.exact.result import ExactSolution
