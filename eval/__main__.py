@@ -8,6 +8,7 @@
                         [--atmosphere exponential|us76] [--json FILE] [--out DIR (results/case)]
     python -m eval dispersion --task pullup|cruise --n N --seed S [--json FILE] [--out DIR]
                         [--policies ...] [--atmosphere ...] [--sigma-... X]
+                        [--backend local|ray] [--address ADDR] [--chunk N]
 
 Without a sub-command: the default suite (all eight paper cases, every registered policy;
 unavailable ones are reported as missing), written to ``results/`` (or ``--out``).  Invalid
@@ -20,6 +21,10 @@ named after the field; ``task`` is ``--task``), default the env's.  They are val
 constructing the EnvConfig, and the entry by :func:`aeroassist_env.tasks.validate_entry` with
 that configuration (their ValueError is the one-line error); the settings given reach the env
 and results.json (``env_kwargs``, ``env_config``).
+
+``dispersion --backend ray`` flies the chunks of samples as Ray tasks (Ray started on this
+machine, or the cluster at ``--address``); without Ray installed it is a one-line error
+naming the extra to install (exit code 2).
 
 Each run is written into a temporary directory beside ``--out`` and swapped in at the end
 (:func:`eval.atomic.run_directory`): a reader sees the previous run or the new one, never a
@@ -185,7 +190,18 @@ def _run_dispersion(args: argparse.Namespace) -> int:
     else:
         case = _entry_case(args)
         assert isinstance(case, Case)
+    if args.address is not None and args.backend != "ray":
+        raise _UsageError("argument --address: only valid with --backend ray")
     _check_out(args)
+    if args.backend == "ray":
+        from aeroassist_env.distributed import RayUnavailable, init_ray
+
+        try:
+            init_ray(args.address)
+        except RayUnavailable as exc:
+            raise _UsageError(f"argument --backend: {exc}") from None
+        except ConnectionError as exc:
+            raise _UsageError(f"argument --address: {exc}") from None
     sigmas = Sigmas(
         args.sigma_fpa_rad,
         args.sigma_velocity_mps,
@@ -204,6 +220,9 @@ def _run_dispersion(args: argparse.Namespace) -> int:
         args.atmosphere,
         progress=not args.quiet,
         env_kwargs=_env_kwargs(args),
+        backend=args.backend,
+        chunk=args.chunk,
+        address=args.address,
     )
     summary["wall_s"] = time.perf_counter() - t0
     doc = to_jsonable(summary)

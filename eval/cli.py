@@ -365,8 +365,31 @@ def build_parser() -> argparse.ArgumentParser:
     disp = sub.add_parser("dispersion", help="Monte Carlo: dispersed truth, nominal guidance")
     _add_entry(disp, required=False)
     _add_common(disp, "results")
-    disp.add_argument("--n", type=_integer("n", 1, 100000), required=True, help="samples")
+    disp.add_argument("--n", type=_integer("n", 1, 10**7), required=True, help="samples")
     disp.add_argument("--seed", type=_integer("seed", 0, 2**32 - 1), required=True)
+    disp.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="fly the chunks in this process (local) or as Ray tasks (ray: the optional extra "
+        "aeroassist[ray]); same seed and chunk: identical per-sample results",
+    )
+    disp.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="--backend ray: attach to the Ray cluster at ADDR (host:port, or auto); default: "
+        "start Ray on this machine",
+    )
+    from eval.dispersion import DEFAULT_CHUNK
+
+    disp.add_argument(
+        "--chunk",
+        type=_integer("chunk", 1, 10**7),
+        default=None,
+        metavar="N",
+        help=f"samples per chunk: one vector env, one Ray task (default {DEFAULT_CHUNK})",
+    )
     from eval.dispersion import Sigmas
 
     limits = {"fpa_rad": 0.05, "velocity_mps": 500.0, "density": 1.0, "ballistic": 0.5, "ld": 0.5}

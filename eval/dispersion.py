@@ -18,10 +18,19 @@ observation.  The exact solution enters as open-loop replay of the eta(t) of the
 optimum (:class:`aeroassist_env.rollout.OpenLoopPolicy`), held at its last value if the dispersed
 vehicle has not finished when the schedule ends: what its lack of feedback costs.
 
-Batching.  All ``n`` samples fly in one native vector env whose truth model carries one
-parameter value per sub-env (arrays of length ``n`` in ``EnvConfig.truth``: density scale,
-m/S, (L/D)max), served by a single batched ``predict`` call per control step
-(:func:`aeroassist_env.rollout.run_batch`).  Every sample flies exactly its drawn values.
+Batching.  The samples fly in chunks of ``chunk`` consecutive indices (default
+:data:`DEFAULT_CHUNK`), each in one native vector env whose truth model carries one parameter
+value per sub-env (arrays in ``EnvConfig.truth``: density scale, m/S, (L/D)max), served by a
+single batched ``predict`` call per control step (:func:`aeroassist_env.rollout.run_batch`).
+Every sample flies exactly its drawn values.
+
+Backends.  All ``n`` samples are drawn once, in the calling process, by index
+(:func:`draw_samples`); the nominal episode of each policy (and the open-loop schedule) too.
+Then every chunk is flown by :func:`fly_chunk`: one after the other in this process
+(``backend="local"``) or as Ray tasks (``backend="ray"``, :mod:`aeroassist_env.distributed`:
+the samples and the policies are put into Ray's object store once).  The chunks are the same
+for both backends and the per-sample outputs are put back in index order, so for the same
+seed and chunk size both give identical per-sample results.
 """
 
 from __future__ import annotations
@@ -36,6 +45,7 @@ import gymnasium as gym
 import numpy as np
 
 from aeroassist_env.cases import PAPER_CASES, Case
+from aeroassist_env.distributed import BACKENDS, MapStats, init_ray, parallel_map
 from aeroassist_env.params import make_atmosphere
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import OpenLoopPolicy, run_batch, run_episode
@@ -49,6 +59,10 @@ __all__ = [
     "draw_samples",
     "dispersed_config",
     "run_dispersion",
+    "fly_chunk",
+    "ChunkJob",
+    "chunk_bounds",
+    "DEFAULT_CHUNK",
     "loss_stats",
     "default_case",
     "write_histogram",
@@ -102,6 +116,96 @@ class DispersionSamples:
     density_factor: np.ndarray
     ballistic_factor: np.ndarray
     ld_factor: np.ndarray
+
+    def __len__(self) -> int:
+        return int(np.shape(self.entry_fpa_rad)[0])
+
+    def take(self, start: int, stop: int) -> DispersionSamples:
+        """Samples ``start`` to ``stop - 1`` (by index)."""
+        return DispersionSamples(**{k: np.asarray(v)[start:stop] for k, v in asdict(self).items()})
+
+
+DEFAULT_CHUNK = 10_000
+"""Samples per chunk (one vector env, one task of the Ray backend) when none is given."""
+
+
+def chunk_bounds(n: int, chunk: int | None = None) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]``: ``n`` sample indices in chunks of ``chunk`` (the last one
+    shorter); ``chunk`` None: :data:`DEFAULT_CHUNK`."""
+    chunk = DEFAULT_CHUNK if chunk is None else chunk
+    if not (isinstance(chunk, int | np.integer) and chunk >= 1):
+        raise ValueError(f"chunk must be an integer >= 1, got {chunk!r}")
+    return [(lo, min(lo + int(chunk), n)) for lo in range(0, n, int(chunk))]
+
+
+@dataclass(frozen=True)
+class ChunkJob:
+    """What flying one policy on a chunk of samples needs besides the samples (picklable: a
+    Ray task gets it from the object store).
+
+    Attributes
+    ----------
+    task : str
+        ``"pullup"`` or ``"cruise"``.
+    policy : Policy
+        The policy as flown (open-loop ones already turned into their replay).
+    options : dict
+        Reset options of the nominal case (the per-sample entry values replace its own).
+    atmosphere : str
+        Base model of the truth atmosphere.
+    env_kwargs : dict
+        Further EnvConfig fields.
+    """
+
+    task: str
+    policy: Any
+    options: dict[str, Any]
+    atmosphere: str
+    env_kwargs: dict[str, Any]
+
+
+def fly_chunk(
+    job: ChunkJob, samples: DispersionSamples, start: int, stop: int
+) -> dict[str, np.ndarray]:
+    """Fly ``job.policy`` on samples ``start`` to ``stop - 1``: one vector env whose truth has
+    each sample's values; the per-sample final info (:func:`run_batch`).  What both backends
+    run on each chunk."""
+    sub = samples.take(start, stop)
+    config = dispersed_config(job.task, sub, job.atmosphere, **job.env_kwargs)
+    options = dict(job.options)
+    options["entry_fpa_rad"] = sub.entry_fpa_rad
+    options["entry_velocity_mps"] = sub.entry_velocity_mps
+    return run_batch(job.policy, job.task, stop - start, options, config=config)
+
+
+def _fly_chunk_of(
+    jobs: tuple[ChunkJob, ...], samples: DispersionSamples, k: int, start: int, stop: int
+) -> tuple[dict[str, np.ndarray], float]:
+    """:func:`fly_chunk` of job ``k`` and its wall time (the task the backends map)."""
+    t0 = time.perf_counter()
+    out = fly_chunk(jobs[k], samples, start, stop)
+    return out, time.perf_counter() - t0
+
+
+def _concat(parts: list[dict[str, np.ndarray]], sizes: list[int]) -> dict[str, np.ndarray]:
+    """Chunk outputs (in index order) joined into per-sample arrays."""
+    keys = list(dict.fromkeys(k for p in parts for k in p if k != "compute_s_per_step"))
+    out: dict[str, np.ndarray] = {}
+    for key in keys:
+        text = any(np.asarray(p[key]).dtype == object for p in parts if key in p)
+        cols = []
+        for part, m in zip(parts, sizes, strict=True):
+            if key in part:
+                cols.append(np.asarray(part[key]))
+            else:  # a residual no sample of this chunk reported
+                cols.append(np.full(m, None if text else np.nan, dtype=object if text else float))
+        if any(c.dtype == object for c in cols):
+            cols = [c.astype(object) for c in cols]
+        out[key] = np.concatenate(cols)
+    weights = np.asarray(sizes, dtype=float)
+    per_step = np.array([float(p["compute_s_per_step"]) for p in parts])
+    out["compute_s_per_step"] = np.asarray(float(np.sum(per_step * weights) / weights.sum()))
+    return out
 
 
 def default_case(task: str) -> Case:
@@ -200,6 +304,10 @@ def run_dispersion(
     open_loop: tuple[str, ...] = ("exact",),
     progress: bool = False,
     env_kwargs: Mapping[str, Any] | None = None,
+    backend: str = "local",
+    chunk: int | None = None,
+    address: str | None = None,
+    num_cpus: int | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Fly every policy on the same ``n`` dispersed truths.
 
@@ -208,24 +316,35 @@ def run_dispersion(
     open_loop : tuple of str
         Policies replayed open loop: each is flown once on the nominal case (nominal truth)
         and its eta(t) replayed on every sample.
+    backend : {"local", "ray"}
+        Fly the chunks in this process or as Ray tasks (the same :func:`fly_chunk` on the same
+        chunks: identical per-sample results).
+    chunk : int, optional
+        Samples per chunk (default :data:`DEFAULT_CHUNK`).
+    address, num_cpus : optional
+        Ray backend: the cluster to attach to (None: start Ray on this machine with
+        ``num_cpus`` workers, default all cores); a running Ray session is reused.
 
     Returns
     -------
     summary : dict
         JSON-ready summary (per policy: loss statistics, success rate, residual statistics,
-        failure reasons, wall time, or the error text).
+        failure reasons, wall time, or the error text; ``execution``: backend, chunks,
+        workers, the summed chunk time and the overhead per chunk).
     arrays : dict of numpy arrays
         Per-sample inputs and, per policy, ``<policy>/velocity_loss_mps``, ``/success``, ...
     """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     case = default_case(task) if case is None else case
     if case.task != task:
         raise ValueError(f"case task {case.task!r} does not match task {task!r}")
-    samples = draw_samples(case, n, seed, sigmas)
+    samples = draw_samples(case, n, seed, sigmas)  # once, by index: every backend flies these
+    bounds = chunk_bounds(n, chunk)
+    if backend == "ray":
+        init_ray(address, num_cpus)  # before any work: a missing Ray fails fast
     env_kwargs = dict(env_kwargs or {})
     config = dispersed_config(task, samples, atmosphere, **env_kwargs)
-    options = case.options()
-    options["entry_fpa_rad"] = samples.entry_fpa_rad
-    options["entry_velocity_mps"] = samples.entry_velocity_mps
     arrays: dict[str, np.ndarray] = {
         k: v for k, v in asdict(samples).items() if isinstance(v, np.ndarray)
     }
@@ -245,23 +364,23 @@ def run_dispersion(
         "sigmas": asdict(sigmas),
         "method": (
             "entry fpa/speed errors additive normal; density, m/S and (L/D)max log-normal "
-            "factors (at the nominal C_D0); every sample flies its own truth (one vector env, "
-            "per-sub-env truth parameters); guidance on the nominal model; open-loop policies "
-            "replay eta(t) of their nominal-case episode"
+            "factors (at the nominal C_D0); every sample flies its own truth (vector envs of "
+            "consecutive samples, per-sub-env truth parameters); guidance on the nominal "
+            "model; open-loop policies replay eta(t) of their nominal-case episode"
         ),
         "open_loop": [p for p in open_loop if p in policies],
         "policies": {},
     }
-    from tqdm import tqdm
-
-    for name, factory in tqdm(list(policies.items()), disable=not progress, leave=False):
+    # 1. Per policy, in this process: build it and fly the undispersed case, the reference for
+    # the spread (and, for open-loop policies, the schedule they replay).
+    jobs: list[ChunkJob] = []
+    started: dict[str, dict[str, Any]] = {}
+    for name, factory in policies.items():
         t0 = time.perf_counter()
         try:
             env = gym.make(ENV_ID[task], **env_kwargs)
             try:
                 policy = factory(task, env)
-                # The undispersed case first: the reference for the spread (and, for open-loop
-                # policies, the schedule they replay).
                 nominal_ep = run_episode(policy, task, case.options(), env=env)
                 if name in open_loop:
                     policy = OpenLoopPolicy(
@@ -271,21 +390,62 @@ def run_dispersion(
                     )
             finally:
                 env.close()
-            t1 = time.perf_counter()
-            out = run_batch(policy, task, n, options, config=config)
-            batch_s = time.perf_counter() - t1
         except PolicyUnavailable as exc:
             summary["policies"][name] = _failed("missing", str(exc))
             continue
         except Exception as exc:  # noqa: BLE001  (one policy's failure must not lose the others)
             summary["policies"][name] = _failed("error", f"{type(exc).__name__}: {exc}")
             continue
+        started[name] = {
+            "job": len(jobs),
+            "nominal": nominal_ep,
+            "setup_s": time.perf_counter() - t0,
+            "parts": [None] * len(bounds),
+            "chunk_s": 0.0,
+            "error": None,
+        }
+        jobs.append(ChunkJob(task, policy, case.options(), atmosphere, env_kwargs))
+    # 2. Every chunk of every policy: local, one after the other, or Ray tasks all at once.
+    calls, owner = [], []
+    for name, st in started.items():
+        for c, (lo, hi) in enumerate(bounds):
+            calls.append((st["job"], lo, hi))
+            owner.append((name, c))
+    stats = MapStats()
+    results = parallel_map(
+        backend,
+        _fly_chunk_of,
+        calls,
+        shared=(tuple(jobs), samples),
+        progress=progress,
+        desc=f"chunks ({backend})",
+        stats=stats,
+    )
+    for i, out, exc in results:
+        name, c = owner[i]
+        st = started[name]
+        if exc is not None:
+            if st["error"] is None:
+                st["error"] = f"{type(exc).__name__}: {exc}"
+            continue
+        st["parts"][c], dt = out
+        st["chunk_s"] += dt
+    # 3. Per policy: the chunks joined in index order, then summarized.
+    for name in policies:
+        if name not in started:
+            continue
+        st = started[name]
+        if st["error"] is not None:
+            summary["policies"][name] = _failed("error", st["error"])
+            continue
+        out = _concat(st["parts"], [hi - lo for lo, hi in bounds])
         res = policy_summary(out)
         res["status"] = "ok"
         res["mode"] = "open-loop replay of the nominal optimum" if name in open_loop else "feedback"
-        res["wall_s"] = time.perf_counter() - t0
-        res["batch_wall_s"] = batch_s
-        fin = nominal_ep.final
+        # Time of this policy's own work (its chunks summed over the workers that flew them).
+        res["wall_s"] = st["setup_s"] + st["chunk_s"]
+        res["batch_wall_s"] = st["chunk_s"]
+        fin = st["nominal"].final
         res["nominal"] = {
             "velocity_loss_mps": fin.get("velocity_loss_mps"),
             "maneuver_time_s": fin.get("maneuver_time_s"),
@@ -298,6 +458,23 @@ def run_dispersion(
             if np.ndim(val) == 1:
                 text = key == "reason" or np.asarray(val).dtype == object
                 arrays[f"{name}/{key}"] = np.asarray(val, dtype=str if text else float)
+    summary["policies"] = {k: summary["policies"][k] for k in policies}
+    workers = stats.workers if backend == "ray" else 1
+    chunks = len(calls)
+    summary["execution"] = {
+        "backend": backend,
+        "address": address if backend == "ray" else None,
+        "chunk": bounds[0][1] - bounds[0][0],
+        "chunks": chunks,
+        "workers": workers,
+        "chunks_wall_s": stats.wall_s,
+        "chunk_compute_s": stats.call_s,
+        # Worker time not spent flying chunks (scheduling, transfer, idle at the tail), per
+        # chunk: what the scaling to more workers pays on top of the flying itself.
+        "overhead_s_per_chunk": (
+            (workers * stats.wall_s - stats.call_s) / chunks if chunks else None
+        ),
+    }
     return summary, arrays
 
 
@@ -348,6 +525,14 @@ def summary_text(summary: dict[str, Any]) -> str:
     for name, res in summary["policies"].items():
         if res["status"] != "ok":
             lines.append(f"{name} {res['status']}: {res['error']}")
+    ex = summary.get("execution")
+    if ex and ex["chunks"]:
+        lines.append(
+            f"backend {ex['backend']}: {ex['chunks']} chunks of <= {ex['chunk']} samples on "
+            f"{ex['workers']} worker(s) in {ex['chunks_wall_s']:.2f} s (flying "
+            f"{ex['chunk_compute_s']:.2f} s; overhead {ex['overhead_s_per_chunk']:.3f} s "
+            "per chunk)"
+        )
     return "\n".join(lines) + "\n"
 
 
