@@ -27,6 +27,7 @@ __all__ = [
     "evaluate_policy_on",
     "exact_losses",
     "reference_tag",
+    "summarize_results",
     "main",
 ]
 
@@ -113,7 +114,9 @@ def exact_losses(
     return {"velocity_loss_mps": np.array(out, dtype=float)}
 
 
-def _summary(res: dict[str, np.ndarray], ref: dict[str, np.ndarray] | None) -> dict[str, Any]:
+def summarize_results(
+    res: dict[str, np.ndarray], ref: dict[str, np.ndarray] | None
+) -> dict[str, Any]:
     loss = res["velocity_loss_mps"]
     out: dict[str, Any] = {
         "loss_mps": [round(float(x), 2) for x in loss],
@@ -188,8 +191,8 @@ def main(argv: list[str] | None = None) -> int:
         pol = make_policy(args.task, env, variant=args.variant, path=_run_dir(run))
         rp = evaluate_policy_on(pol, args.task, paper)
         rg = evaluate_policy_on(pol, args.task, grid)
-        sp = _summary(rp, None if refs is None else refs[0])
-        sg = _summary(rg, None if refs is None else refs[1])
+        sp = summarize_results(rp, None if refs is None else refs[0])
+        sg = summarize_results(rg, None if refs is None else refs[1])
         report[run] = {"paper": sp, "grid": sg}
         line = (
             f"{run}: paper loss {sp['loss_mps']} success {sum(sp['success'])}/{len(sp['success'])}"

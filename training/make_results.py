@@ -31,7 +31,7 @@ def _fmt(loss: float, gap: float | None) -> str:
     return f"{loss:.2f}" if gap is None else f"{loss:.2f} ({gap:+.2f}%)"
 
 
-def _rows(task: str, policy: str, results: dict[str, Any]) -> list[str]:
+def result_rows(task: str, policy: str, results: dict[str, Any]) -> list[str]:
     rows = []
     for run, res in results.items():
         meta = _meta(run)
@@ -61,7 +61,7 @@ def _rows(task: str, policy: str, results: dict[str, Any]) -> list[str]:
     return rows
 
 
-def _spread(task: str, policy: str, results: dict[str, Any]) -> str | None:
+def spread_row(task: str, policy: str, results: dict[str, Any]) -> str | None:
     if len(results) < 2:
         return None
     losses = np.array([r["paper"]["loss_mps"] for r in results.values()])
@@ -106,8 +106,8 @@ def main(argv: list[str] | None = None) -> int:
             "|" + "---|" * (len(heads) + 10),
         ]
         for policy, results in entries:
-            lines += _rows(task, policy, results)
-            spread = _spread(task, policy, results)
+            lines += result_rows(task, policy, results)
+            spread = spread_row(task, policy, results)
             if spread:
                 lines.append(spread)
         lines.append("")

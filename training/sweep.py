@@ -44,9 +44,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 __all__ = ["SweepConfig", "TrialSpec", "parse_seeds", "trials", "run_trial", "run_sweep", "main"]
+
+from training.sweep_report import aggregate, results_markdown
 
 PROG = "aeroassist-sweep"
 TRIAL_FILE = "trial.json"
@@ -334,11 +334,11 @@ def evaluate_run(task: str, variant: str, model_dir: Path) -> dict[str, Any]:
     from controllers.ppo import make_policy
     from training.config import TASK_ENV_ID
     from training.evaluate import (
-        _summary,
         evaluate_policy_on,
         exact_losses,
         grid_cases,
         paper_cases,
+        summarize_results,
     )
 
     env = gym.make(TASK_ENV_ID[task])
@@ -347,7 +347,7 @@ def evaluate_run(task: str, variant: str, model_dir: Path) -> dict[str, Any]:
         out = {}
         for part, cases in (("paper", paper_cases(task)), ("grid", grid_cases(task))):
             res = evaluate_policy_on(pol, task, cases)
-            out[part] = _summary(res, exact_losses(task, cases))
+            out[part] = summarize_results(res, exact_losses(task, cases))
         return out
     finally:
         env.close()
@@ -487,155 +487,6 @@ def _warm_references(tasks: Sequence[str]) -> None:
     for task in tasks:
         for cases in (paper_cases(task), grid_cases(task), validation_cases(task, 48, 2024)):
             exact_losses(task, cases)
-
-
-# -- aggregation -------------------------------------------------------------------------------
-def _mean_sd(x: Sequence[float]) -> dict[str, float | None]:
-    a = np.asarray(x, dtype=float)
-    if a.size == 0:
-        return {"mean": None, "sd": None}
-    return {"mean": float(np.mean(a)), "sd": float(np.std(a, ddof=1)) if a.size > 1 else None}
-
-
-def aggregate(
-    cfg: SweepConfig, specs: list[TrialSpec], docs: dict[str, dict[str, Any]], wall_s: float
-) -> dict[str, Any]:
-    """Per group (task, variant, config): the trials, and mean +- sd over the seeds that
-    finished of the paper-case losses and gaps, paper and grid success, grid gap."""
-    groups: dict[tuple[str, str, str], list[TrialSpec]] = {}
-    for spec in specs:
-        groups.setdefault(spec.group, []).append(spec)
-    out_groups = []
-    for (task, variant, stem), members in groups.items():
-        ok = [docs[s.out] for s in members if docs.get(s.out, {}).get("status") == "ok"]
-        failed = [
-            {"seed": s.seed, "error": docs.get(s.out, {}).get("error", "did not run")}
-            for s in members
-            if docs.get(s.out, {}).get("status") != "ok"
-        ]
-        summary: dict[str, Any] = {}
-        if ok:
-            loss = np.array([d["paper"]["loss_mps"] for d in ok], dtype=float)
-            gap = np.array([d["paper"].get("gap_pct", [np.nan] * loss.shape[1]) for d in ok])
-            summary = {
-                "paper_loss_mps": [_mean_sd(c) for c in loss.T],
-                "paper_gap_pct": [_mean_sd(c) for c in np.asarray(gap, dtype=float).T],
-                "paper_success": _mean_sd([sum(d["paper"]["success"]) for d in ok]),
-                "grid_success": _mean_sd([sum(d["grid"]["success"]) for d in ok]),
-                "grid_cases": len(ok[0]["grid"]["success"]),
-                "paper_cases": len(ok[0]["paper"]["success"]),
-                "grid_gap_mean_pct": _mean_sd(
-                    [float(np.nanmean(d["grid"]["gap_pct"])) for d in ok if "gap_pct" in d["grid"]]
-                ),
-                "grid_gap_max_pct": _mean_sd(
-                    [float(np.nanmax(d["grid"]["gap_pct"])) for d in ok if "gap_pct" in d["grid"]]
-                ),
-            }
-        out_groups.append(
-            {
-                "task": task,
-                "variant": variant,
-                "config": stem,
-                "policy": _policy_label(variant, stem),
-                "seeds": [s.seed for s in members],
-                "ok_seeds": [d["spec"]["seed"] for d in ok],
-                "failed": failed,
-                "summary": summary,
-                "trials": {d["model"]: {"paper": d["paper"], "grid": d["grid"]} for d in ok},
-            }
-        )
-    return {
-        "kind": "sweep",
-        "backend": cfg.backend,
-        "address": cfg.address,
-        "cpus_per_trial": cfg.cpus_per_trial,
-        "wall_s": round(wall_s, 2),
-        "trials": len(specs),
-        "ok": sum(d.get("status") == "ok" for d in docs.values()),
-        "reused": sum(bool(d.get("reused")) for d in docs.values()),
-        "failed": [
-            {"trial": d.get("name", k), "error": d.get("error")}
-            for k, d in docs.items()
-            if d.get("status") != "ok"
-        ],
-        "groups": out_groups,
-    }
-
-
-def _policy_label(variant: str, stem: str) -> str:
-    return stem if variant == "ppo" or variant in stem else f"{stem}-{variant}"
-
-
-def _pm(ms: dict[str, float | None], fmt: str = ".2f") -> str:
-    if ms["mean"] is None:
-        return "n/a"
-    return f"{ms['mean']:{fmt}}" + ("" if ms["sd"] is None else f" ± {ms['sd']:{fmt}}")
-
-
-def results_markdown(agg: dict[str, Any]) -> str:
-    """``RESULTS.md`` of the sweep: the :mod:`training.make_results` tables (a row per seed,
-    mean +- sd over the seeds) per task, a summary per group and the failed trials."""
-    from training.evaluate import paper_cases
-    from training.make_results import _rows, _spread
-
-    lines = [
-        "# Sweep results",
-        "",
-        f"{agg['trials']} trials ({agg['ok']} ok, {agg['reused']} reused from their run "
-        f"dirs, {len(agg['failed'])} failed); backend {agg['backend']}"
-        + (f" at {agg['address']}" if agg["address"] else "")
-        + f", {agg['cpus_per_trial']:g} CPU per trial, {agg['wall_s']:.1f} s.  Generated by "
-        "`python -m training.sweep`; cells `loss m/s (gap % to the exact optimum)`.",
-        "",
-    ]
-    by_task: dict[str, list[dict[str, Any]]] = {}
-    for g in agg["groups"]:
-        by_task.setdefault(g["task"], []).append(g)
-    for task, groups in by_task.items():
-        heads = [f"{c['entry_altitude_m'] / 1e3:.0f} km" for c in paper_cases(task)]
-        lines += [
-            f"### {task}",
-            "",
-            f"| task | policy | seed | {' | '.join(heads)} | paper success | grid success | "
-            "grid gap mean / max [%] | max abs alt err paper / grid [m] | steps (selected) | "
-            "wall to it [s] | SPS |",
-            "|" + "---|" * (len(heads) + 10),
-        ]
-        for g in groups:
-            lines += _rows(task, g["policy"], g["trials"])
-            spread = _spread(task, g["policy"], g["trials"])
-            if spread:
-                lines.append(spread)
-        lines.append("")
-    lines += [
-        "### summary (mean ± sd over the seeds that finished)",
-        "",
-        "| task | policy | seeds ok | paper loss [m/s] | paper gap [%] | paper success | "
-        "grid success | grid gap mean [%] | grid gap max [%] |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for g in agg["groups"]:
-        s = g["summary"]
-        n_ok = f"{len(g['ok_seeds'])}/{len(g['seeds'])}"
-        if not s:
-            lines.append(f"| {g['task']} | {g['policy']} | {n_ok} | | | | | | |")
-            continue
-        loss = ", ".join(_pm(m) for m in s["paper_loss_mps"])
-        gap = ", ".join(_pm(m) for m in s["paper_gap_pct"])
-        lines.append(
-            f"| {g['task']} | {g['policy']} | {n_ok} | {loss} | {gap} | "
-            f"{_pm(s['paper_success'], '.1f')} / {s['paper_cases']} | "
-            f"{_pm(s['grid_success'], '.1f')} / {s['grid_cases']} | "
-            f"{_pm(s['grid_gap_mean_pct'])} | {_pm(s['grid_gap_max_pct'])} |"
-        )
-    lines.append("")
-    if agg["failed"]:
-        lines += ["### failed trials", ""]
-        for f in agg["failed"]:
-            err = str(f["error"]).strip().splitlines()
-            lines.append(f"* `{f['trial']}`: {err[0] if err else ''}")
-        lines.append("")
-    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
