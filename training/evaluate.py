@@ -117,6 +117,8 @@ def exact_losses(
 def summarize_results(
     res: dict[str, np.ndarray], ref: dict[str, np.ndarray] | None
 ) -> dict[str, Any]:
+    """Losses, success, reasons and (with ``ref``, the exact optimum's losses) gaps of one set
+    of cases, as ``trial.json`` and ``--json`` report them."""
     loss = res["velocity_loss_mps"]
     out: dict[str, Any] = {
         "loss_mps": [round(float(x), 2) for x in loss],
