@@ -542,6 +542,12 @@ class AeroassistCruiseEnv(AeroassistEnv):
       scored by their distance from the set).  Under v0 the paper's laws, which settle on the
       max-L/D glide at gamma ~ +1.3e-3 rad and never null gamma, missed every Table 2 case and
       ~98 % of random entries, scored where that glide crossed the +1 km overshoot surface.
+      Numerical fix within v1 (and v0), same rules: the observation's cruise altitude (22b) is
+      now solved to convergence (analytic slope, warm-started); the earlier one-step
+      finite-difference value was off by up to one float32 step in normal flight and by
+      0.25-1 m in dives near circular speed, where it could also fall back to the floor.
+      Episode ends and reasons were unchanged on 14 configurations x random and feedback
+      actions (~128k steps); feedback policies' trajectories moved by ~1e-9 relative.
     * v0: initial release (stopping rule "apex", tolerance 250 m); still registered
       (``gym.make("aeroassist_env:AeroassistCruise-v0")``) with those settings.
     """
