@@ -120,6 +120,15 @@ class GuidancePolicy(ABC):
 
     name = "guidance"
 
+    observed_fields: tuple[str, ...] | None = None
+    """The :class:`ObservedState` fields :meth:`command` reads of a batch (the others are
+    None), or None: all.  Declared per class: a subclass that does not declare it gets all."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "observed_fields" not in cls.__dict__:  # not inherited: a subclass may read more
+            cls.observed_fields = None
+
     def __init__(self, task: str, nominal: Model) -> None:
         self.task = task
         self.nominal = nominal
@@ -149,17 +158,61 @@ class GuidancePolicy(ABC):
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=float)
-        single = obs.ndim == 1
-        batch = obs.reshape(1, -1) if single else obs
-        decoded = decode_observation(batch)
-        new = decoded.time_s <= 0.0
+        fields = self.observed_fields
+        if (
+            fields is not None
+            and isinstance(observation, np.ndarray)
+            and observation.dtype == np.float32
+            and observation.ndim == 2
+        ):  # the env's batch: its fields decoded to float64 without a float64 copy of it all
+            batch, single = observation, False
+        else:
+            obs = np.asarray(observation, dtype=float)
+            single = obs.ndim == 1
+            batch = obs.reshape(1, -1) if single else obs
+        if fields is None:
+            decoded = decode_observation(batch)
+            new = decoded.time_s <= 0.0
+        else:
+            decoded = _decode_fields(batch, fields)
+            new = batch[..., 4] <= 0.0  # t = o4 * TIME_SCALE_S <= 0 exactly where o4 <= 0
         if episode_start is not None:
             new = new | np.asarray(episode_start, dtype=bool).reshape(-1)
         eta = np.asarray(self.command(decoded, new), dtype=float).reshape(-1)
-        eta = np.where(np.isfinite(eta), eta, 0.0)
-        action = np.clip(eta / self.eta_max, -1.0, 1.0).astype(np.float32).reshape(-1, 1)
+        finite = np.isfinite(eta)
+        if not finite.all():
+            eta = np.where(finite, eta, 0.0)
+        action = eta / self.eta_max
+        np.clip(action, -1.0, 1.0, out=action)
+        action = action.astype(np.float32).reshape(-1, 1)
         return (action[0] if single else action), state
+
+
+_AFFINE = {  # ObservedState field -> (observation index, scale, offset or None)
+    "altitude_m": (0, ALTITUDE_SCALE_M, ALTITUDE_REF_M),
+    "velocity_mps": (1, VELOCITY_SCALE_MPS, VELOCITY_REF_MPS),
+    "fpa_rad": (2, FPA_SCALE_RAD, None),
+    "target_altitude_m": (3, ALTITUDE_SCALE_M, ALTITUDE_REF_M),
+    "time_s": (4, TIME_SCALE_S, None),
+}
+
+
+def _decode_fields(o: np.ndarray, fields: tuple[str, ...]) -> ObservedState:
+    """:func:`decode_observation` of the float32 or float64 observation ``o`` (same checks, same
+    float64 values: float32 -> float64 is exact) computing only ``fields``; the others are
+    None."""
+    if o.ndim == 0 or o.shape[-1] != 5:
+        raise ValueError(f"observation must have shape (5,) or (n, 5), got {o.shape}")
+    if not np.isfinite(o).all():
+        raise ValueError("observation contains non-finite values")
+    values: dict[str, Any] = dict.fromkeys(ObservedState._fields)
+    for name in fields:
+        i, scale, ref = _AFFINE[name]
+        x = np.multiply(o[..., i], scale, dtype=np.float64)
+        if ref is not None:
+            x += ref
+        values[name] = x
+    return ObservedState(**values)
 
 
 def fast_decode(obs: Any) -> tuple[float, float, float, float, float]:

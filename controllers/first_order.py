@@ -54,13 +54,13 @@ import numpy as np
 from aeroassist_env.observation import ObservedState
 from aeroassist_env.params import Model, NonDimensional
 from controllers.base import GuidancePolicy, build_task_policy, floats
+from controllers.roots import polyval3
 from controllers.zero_order import (
     SWITCH_K,
     ZeroOrderCruise,
     ZeroOrderPullUp,
     cruise_eta_28,
     cubic_coefficients,
-    polyval3,
     pullup_eta_on_root,
     quartic_coefficients,
 )

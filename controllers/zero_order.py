@@ -10,9 +10,9 @@ Each law is written once, as pure functions generic over ``xp`` (as
 ``xp=controllers.base.floats`` (math plus ``where``, ``sign``, ...) for one observation, the
 single-``predict`` path (target 10 us: met by the float evaluation of the same functions, so
 no separate scalar copy is kept).  The law with its fallbacks is :func:`pullup_eta` /
-:func:`cruise_eta`; the glue is :class:`RootTracker` (the Appendix's z_f tracking per batch
-slot: the Newton update :meth:`RootTracker.newton` is generic, the full re-solve is numpy) and
-the two policy classes.
+:func:`cruise_eta`; the glue is :class:`~controllers.roots.RootTracker` (the Appendix's z_f
+tracking per batch slot: its Newton update is generic, the full re-solve is numpy) and the two
+policy classes.
 
 Deviations from the printed equations (each covered by ``tests/test_zero_order.py``):
 
@@ -55,7 +55,6 @@ Deviations from the printed equations (each covered by ``tests/test_zero_order.p
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from types import ModuleType
 from typing import Any
 
@@ -70,14 +69,16 @@ from controllers.base import (
     fast_decode,
     floats,
 )
+from controllers.roots import (
+    RootTracker,
+    same_sign,
+)
 
 __all__ = [
     "floats",
     "SWITCH_K",
     "quartic_coefficients",
     "cubic_coefficients",
-    "polyval3",
-    "positive_real_roots",
     "pullup_exit_climbing",
     "pullup_cost",
     "cruise_cost",
@@ -92,7 +93,6 @@ __all__ = [
     "pullup_open_loop",
     "cruise_open_loop",
     "cruise_multipliers",
-    "RootTracker",
     "ZeroOrderPullUp",
     "ZeroOrderCruise",
     "make_policy",
@@ -146,50 +146,6 @@ def cubic_coefficients(u: Any, gamma: Any, delta: Any, nd: NonDimensional) -> tu
     c1 = -6.0 * delta / A2 + 12.0 * eps * (u + 2.0 * A1 * gamma / (3.0 * A2)) / (A2 * A2)
     c0 = -16.0 * A1 * eps * gamma * gamma / A2**4
     return (1.0, c2, c1, c0)
-
-
-def polyval3(coeffs: tuple[Any, ...], z: Any) -> tuple[Any, Any, Any]:
-    """(F, F', F'') of a polynomial (leading coefficient first) at z, by Horner's scheme."""
-    f = coeffs[0] + 0.0 * z
-    d1 = 0.0 * z
-    d2 = 0.0 * z
-    for c in coeffs[1:]:
-        d2 = d2 * z + 2.0 * d1
-        d1 = d1 * z + f
-        f = f * z + c
-    return f, d1, d2
-
-
-def positive_real_roots(coeffs: tuple[Any, ...]) -> np.ndarray:
-    """All positive real roots of a batch of monic polynomials, shape (n, degree), NaN-padded.
-
-    Eigenvalues of the companion matrix of the polynomial rescaled by the Fujiwara bound
-    sigma = max_k |c_k|^(1/k) (so all scaled coefficients are <= 1), then two Newton polishing
-    steps.  Numerically-zero roots (< 1e-9 sigma, e.g. the double root at 0 of (18) at
-    delta = delta_f) are not positive.
-    """
-    c = np.broadcast_arrays(*(np.asarray(ci, dtype=float).reshape(-1) for ci in coeffs[1:]))
-    deg = len(c)
-    n = c[0].shape[0]
-    sigma = np.zeros(n)
-    for k, ck in enumerate(c, start=1):
-        sigma = np.maximum(sigma, np.abs(ck) ** (1.0 / k))
-    sigma = np.where(sigma > 0, sigma, 1.0)
-    a = np.stack([ck / sigma**k for k, ck in enumerate(c, start=1)], axis=-1)  # (n, deg)
-    comp = np.zeros((n, deg, deg))
-    comp[:, 0, :] = -a
-    comp[:, np.arange(1, deg), np.arange(0, deg - 1)] = 1.0
-    ev = np.linalg.eigvals(comp)
-    y = ev.real.copy()
-    real = np.abs(ev.imag) <= 1e-6 * np.maximum(1.0, np.abs(ev))
-    scaled = (1.0,) + tuple(a[:, k, None] for k in range(deg))
-    for _ in range(2):
-        f, d1, _ = polyval3(scaled, y)
-        step = np.where(np.abs(d1) > 1e-300, f / np.where(d1 == 0, 1.0, d1), 0.0)
-        y = np.where(real & (np.abs(step) < 0.1 * np.maximum(np.abs(y), 1e-12)), y - step, y)
-    ok = real & (y > 1e-9) & np.isfinite(y)
-    z = np.where(ok, y * sigma[:, None], np.nan)
-    return np.sort(z, axis=1)  # NaNs last
 
 
 # --------------------------------------------------------------------------------------------
@@ -363,138 +319,6 @@ def cruise_open_loop(
 
 
 # --------------------------------------------------------------------------------------------
-# z_f tracking (Appendix), one per batch slot
-# --------------------------------------------------------------------------------------------
-class RootTracker:
-    """Per-slot z_f tracking of the Appendix: full solve, then one Newton step per call.
-
-    Parameters
-    ----------
-    coeffs : callable
-        ``coeffs(ctx) -> tuple`` of polynomial coefficients (floats or arrays (n,)).
-    admissible : callable
-        ``admissible(z, ctx) -> bool array``: roots the law may use.
-    cost : callable
-        ``cost(z, ctx) -> array``: predicted cost -u_f (up to a constant) of root z.
-    monitor : callable
-        ``monitor(z, d1, d2, ctx, sign1, sign2, xp) -> bool``: True while the tracked root is
-        safe.  ``sign1``, ``sign2`` are the signs of F', F'' recorded when the root was chosen.
-
-    ``ctx`` is a dict of state arrays (or floats) built by the law.  State per slot: ``zf``
-    (NaN = none), ``sign1``, ``sign2``.  Counters ``n_solves``, ``n_resolves`` for diagnostics.
-    """
-
-    def __init__(
-        self,
-        coeffs: Callable[[dict], tuple],
-        admissible: Callable[[Any, dict], Any],
-        cost: Callable[[Any, dict], Any],
-        monitor: Callable[..., Any],
-    ) -> None:
-        self.coeffs, self.admissible, self.cost, self.monitor = coeffs, admissible, cost, monitor
-        self.zf = np.full(0, np.nan)
-        self.sign1 = np.zeros(0)
-        self.sign2 = np.zeros(0)
-        self.n_solves = 0
-        self.n_resolves = 0
-
-    def reset(self) -> None:
-        self.zf = np.full(0, np.nan)
-        self.sign1 = np.zeros(0)
-        self.sign2 = np.zeros(0)
-
-    def forget(self) -> None:
-        """Single-slot episode start: drop the tracked root."""
-        self._resize(1)
-        self.zf[0] = np.nan
-
-    def _resize(self, n: int) -> None:
-        if self.zf.shape[0] != n or self.sign1.shape[0] != n:
-            self.zf = np.full(n, np.nan)
-            self.sign1 = np.zeros(n)
-            self.sign2 = np.zeros(n)
-
-    def newton(
-        self, c: tuple, ctx: dict, z: Any, sign1: Any, sign2: Any, xp: Any = np
-    ) -> tuple[Any, Any]:
-        """The Appendix's per-call update of a tracked root z of the polynomial ``c``: one
-        Newton step and its checks, on floats (``xp=floats``) or arrays (``xp=numpy``).
-
-        Returns (z1, good): good where F' != 0, the monitor passes and z1 is finite, positive
-        and admissible.
-        """
-        f, d1, d2 = polyval3(c, z)
-        nonzero = d1 != 0.0
-        z1 = z - f / xp.where(nonzero, d1, 1.0)
-        good = nonzero & self.monitor(z, d1, d2, ctx, sign1, sign2, xp)
-        good = good & xp.isfinite(z1) & (z1 > 0.0)
-        return z1, good & self.admissible(xp.where(good, z1, 1.0), ctx)
-
-    def step_scalar(self, ctx: dict) -> float:
-        """One-slot update, ``ctx`` of floats: :meth:`newton` on floats, else :meth:`step`."""
-        if self.zf.shape[0] == 1 and self.zf[0] == self.zf[0]:  # tracked
-            s1, s2 = float(self.sign1[0]), float(self.sign2[0])
-            z1, good = self.newton(self.coeffs(ctx), ctx, float(self.zf[0]), s1, s2, floats)
-            if good:
-                self.zf[0] = z1
-                return z1
-        arr = {k: np.array([v], dtype=float) for k, v in ctx.items()}
-        return float(self.step(arr, np.zeros(1, dtype=bool))[0])
-
-    def step(self, ctx: dict, new: np.ndarray) -> np.ndarray:
-        """Vectorized update for all slots; ``new`` marks slots starting an episode."""
-        n = new.shape[0]
-        self._resize(n)
-        zf = self.zf
-        zf[new] = np.nan
-        c = self.coeffs(ctx)
-        tracked = np.isfinite(zf)
-        out = np.full(n, np.nan)
-        resolve = np.zeros(n, dtype=bool)
-        if tracked.any():
-            z1, good = self.newton(c, ctx, np.where(tracked, zf, 1.0), self.sign1, self.sign2)
-            good = tracked & good
-            out = np.where(good, z1, out)
-            resolve = tracked & ~good
-        fresh = ~tracked
-        solve = fresh | resolve
-        if solve.any():
-            idx = np.flatnonzero(solve)
-            sub = {
-                k: (v[idx] if isinstance(v, np.ndarray) and v.shape == (n,) else v)
-                for k, v in ctx.items()
-            }
-            csub = tuple(
-                ci[idx] if isinstance(ci, np.ndarray) and ci.shape == (n,) else ci for ci in c
-            )
-            roots = positive_real_roots(csub)  # (m, deg)
-            m, deg = roots.shape
-            subx = {k: (v[:, None] if isinstance(v, np.ndarray) else v) for k, v in sub.items()}
-            rr = np.where(np.isfinite(roots), roots, 1.0)
-            ok = np.isfinite(roots) & np.asarray(self.admissible(rr, subx), dtype=bool)
-            cost = np.where(ok, self.cost(rr, subx), np.inf)
-            prev = zf[idx][:, None]
-            dist = np.where(ok, np.abs(rr - prev), np.inf)
-            # First solve: least predicted cost (Appendix); re-solve: continuity with the past.
-            key = np.where(np.isfinite(prev), dist, cost)
-            best = np.argmin(key, axis=1)
-            has = ok[np.arange(m), best]
-            zsel = np.where(has, rr[np.arange(m), best], np.nan)
-            out[idx] = zsel
-            _, s1, s2 = polyval3(csub, np.where(has, zsel, 1.0))
-            s1 = np.sign(s1)
-            s2 = np.sign(s2)
-            # Signs of F', F'' are recorded when a root is first chosen, kept through re-solves.
-            first = ~np.isfinite(zf[idx])
-            self.sign1[idx] = np.where(first, s1, self.sign1[idx])
-            self.sign2[idx] = np.where(first, s2, self.sign2[idx])
-            self.n_solves += int(fresh.sum())
-            self.n_resolves += int(resolve.sum())
-        self.zf = out
-        return out
-
-
-# --------------------------------------------------------------------------------------------
 # Policies
 # --------------------------------------------------------------------------------------------
 class ZeroOrderPullUp(FloatPathPolicy):
@@ -524,11 +348,16 @@ class ZeroOrderPullUp(FloatPathPolicy):
             coeffs=lambda c: quartic_coefficients(c["gamma"], c["ddelta"], A2),
             admissible=lambda z, c: pullup_exit_climbing(c["gamma"], c["ddelta"], z),
             cost=lambda z, c: pullup_cost(c["gamma"], c["ddelta"], z, self.nd),
-            monitor=lambda z, d1, d2, c, s1, s2, xp: xp.sign(d1) == s1,
+            monitor=lambda z, d1, d2, c, s1, s2, xp: same_sign(d1, s1, xp),
+            monitor_uses_d2=False,
         )
+        self._target_exp: tuple[np.ndarray, np.ndarray] | None = None
+
+    observed_fields = ("altitude_m", "fpa_rad", "target_altitude_m")
 
     def reset(self) -> None:
         self.tracker.reset()
+        self._target_exp = None
 
     def state_context(self, h: Any, gamma: Any, h_t: Any, xp: ModuleType) -> dict:
         beta = self.nd.beta_per_m
@@ -548,13 +377,22 @@ class ZeroOrderPullUp(FloatPathPolicy):
 
     def command(self, obs: ObservedState, new_episode: np.ndarray) -> np.ndarray:
         gamma = np.asarray(obs.fpa_rad, dtype=float)
-        ctx = self.state_context(
-            np.asarray(obs.altitude_m), gamma, np.asarray(obs.target_altitude_m), np
-        )
+        h = np.asarray(obs.altitude_m, dtype=float)
+        h_t = np.asarray(obs.target_altitude_m, dtype=float)
+        # state_context(h, gamma, h_t, np), with exp(-beta h_t) kept while the targets repeat
+        beta = self.nd.beta_per_m
+        delta = np.exp(-beta * h)
+        cached = self._target_exp
+        if cached is not None and cached[0].shape == h_t.shape and np.array_equal(cached[0], h_t):
+            delta_t = cached[1]
+        else:
+            delta_t = np.exp(-beta * h_t)
+            self._target_exp = (h_t.copy(), delta_t)
+        ddelta = delta_t - delta
+        ctx = {"gamma": gamma, "delta": delta, "ddelta": ddelta}
         zf = self.tracker.step(ctx, np.asarray(new_episode, dtype=bool))
-        done = pullup_done(gamma, ctx["ddelta"])
-        zf = self.tracker.zf = np.where(done, np.nan, zf)  # finished slots: no root
-        return pullup_eta(gamma, ctx["ddelta"], zf, self.nd.A2, self.switch_k, np)
+        np.copyto(zf, np.nan, where=pullup_done(gamma, ddelta))  # finished: no root (tracker.zf)
+        return pullup_eta(gamma, ddelta, zf, self.nd.A2, self.switch_k, np)
 
 
 class ZeroOrderCruise(FloatPathPolicy):
@@ -571,8 +409,10 @@ class ZeroOrderCruise(FloatPathPolicy):
             coeffs=lambda c: cubic_coefficients(c["u"], c["gamma"], c["delta"], nd),
             admissible=lambda z, c: z > 0.0,
             cost=lambda z, c: cruise_cost(c["u"], c["gamma"], z, nd),
-            monitor=lambda z, d1, d2, c, s1, s2, xp: (xp.sign(d1) == s1) & (xp.sign(d2) == s2),
+            monitor=lambda z, d1, d2, c, s1, s2, xp: same_sign(d1, s1, xp) & same_sign(d2, s2, xp),
         )
+
+    observed_fields = ("altitude_m", "velocity_mps", "fpa_rad")
 
     def reset(self) -> None:
         self.tracker.reset()

@@ -17,6 +17,7 @@ from aeroassist_env.observation import decode_observation, encode_observation
 from aeroassist_env.params import Model, nondimensional
 from aeroassist_env.rollout import run_batch, run_episode
 from controllers import first_order as fo
+from controllers import roots as rt
 from controllers import zero_order as zo
 
 ND = nondimensional(Model())
@@ -45,13 +46,13 @@ def _arr(x):
 
 
 def _pullup_zf(gamma, ddelta):
-    r = zo.positive_real_roots(zo.quartic_coefficients(_arr(gamma), _arr(ddelta), ND.A2))[0]
+    r = rt.positive_real_roots(zo.quartic_coefficients(_arr(gamma), _arr(ddelta), ND.A2))[0]
     r = r[np.isfinite(r)]
     return float(r[zo.pullup_exit_climbing(gamma, ddelta, r)].min())
 
 
 def _cruise_zf(u, gamma, delta):
-    r = zo.positive_real_roots(zo.cubic_coefficients(_arr(u), _arr(gamma), _arr(delta), ND))[0]
+    r = rt.positive_real_roots(zo.cubic_coefficients(_arr(u), _arr(gamma), _arr(delta), ND))[0]
     r = r[np.isfinite(r)]
     return float(r[np.argmin(zo.cruise_cost(u, gamma, r, ND))])
 

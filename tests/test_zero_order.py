@@ -17,6 +17,7 @@ from aeroassist_env.observation import decode_observation, encode_observation
 from aeroassist_env.params import Model, nondimensional
 from aeroassist_env.registration import ENV_ID
 from aeroassist_env.rollout import run_batch, run_episode
+from controllers import roots as rt
 from controllers import zero_order as zo
 
 ND = nondimensional(Model())
@@ -107,7 +108,7 @@ def test_cubic_29_rederived_matches_code_and_print_c1_is_a_misprint():
 
 # ---------------------------------------------------------------- open-loop solution (14), (26)
 def _pullup_root(gamma: float, ddelta: float) -> float:
-    r = zo.positive_real_roots(
+    r = rt.positive_real_roots(
         zo.quartic_coefficients(np.array([gamma]), np.array([ddelta]), ND.A2)
     )[0]
     r = r[np.isfinite(r)]
@@ -116,7 +117,7 @@ def _pullup_root(gamma: float, ddelta: float) -> float:
 
 def _cruise_root(u: float, gamma: float, delta: float) -> float:
     c = zo.cubic_coefficients(np.array([u]), np.array([gamma]), np.array([delta]), ND)
-    r = zo.positive_real_roots(c)[0]
+    r = rt.positive_real_roots(c)[0]
     r = r[np.isfinite(r)]
     return float(r[np.argmin(zo.cruise_cost(u, gamma, r, ND))])
 
@@ -204,7 +205,7 @@ def test_descartes_bound_and_roots_solve_polynomial(task):
     else:
         coeffs = zo.cubic_coefficients(u, gamma, delta, ND)
     coeffs = [np.broadcast_to(np.asarray(c, dtype=float), gamma.shape) for c in coeffs]
-    roots = zo.positive_real_roots(coeffs)
+    roots = rt.positive_real_roots(coeffs)
     for k in range(gamma.size):
         ck = [c[k] for c in coeffs]
         rk = roots[k][np.isfinite(roots[k])]
@@ -214,7 +215,7 @@ def test_descartes_bound_and_roots_solve_polynomial(task):
         if task == "cruise":
             assert len(rk) >= 1  # C0 < 0 (Appendix)
         for z in rk:
-            f, _, _ = zo.polyval3(tuple(ck), z)
+            f, _, _ = rt.polyval3(tuple(ck), z)
             size = sum(abs(c) * z ** (len(ck) - 1 - i) for i, c in enumerate(ck))
             assert abs(f) <= 1e-9 * size
     if task == "pullup":  # (delta_f - delta) gamma > 0 -> exactly one positive root
@@ -232,7 +233,7 @@ def test_first_solve_picks_least_cost_admissible_root(task):
         pol = zo.ZeroOrderCruise("cruise", Model())
         ctx = {"u": u, "gamma": gamma, "delta": delta}
     zf = pol.tracker.step(ctx, np.ones(gamma.size, dtype=bool))
-    roots = zo.positive_real_roots(pol.tracker.coeffs(ctx))
+    roots = rt.positive_real_roots(pol.tracker.coeffs(ctx))
     for k in range(gamma.size):
         ck = {key: v[k] for key, v in ctx.items()}
         rk = roots[k][np.isfinite(roots[k])]
@@ -250,7 +251,7 @@ def test_pullup_entry_double_root_and_sqrt3_command():
     """At delta = delta_f (18) has a double root at 0 and one positive root sqrt(3)|gamma|/A2,
     where (17b) asks for eta = sqrt(3) (NOTES.md item 9), not clipped by eta_max = 3."""
     gamma = -0.02
-    roots = zo.positive_real_roots(
+    roots = rt.positive_real_roots(
         zo.quartic_coefficients(np.array([gamma]), np.array([0.0]), ND.A2)
     )
     rk = roots[0][np.isfinite(roots[0])]
@@ -328,7 +329,7 @@ def test_paper_f2_monitor_would_false_alarm_on_the_right_root(pullup_record):
     signs = set()
     for obs, zf, _ in rec.rows:
         gamma, dd = _ctx_pullup(obs)
-        _, _, d2 = zo.polyval3(zo.quartic_coefficients(gamma, dd, ND.A2), zf)
+        _, _, d2 = rt.polyval3(zo.quartic_coefficients(gamma, dd, ND.A2), zf)
         signs.add(np.sign(d2))
     assert signs == {-1.0, 1.0}
 
@@ -340,7 +341,7 @@ def test_cruise_tracking_agrees_with_resolve():
     for obs, zf, _ in rec.rows[1:]:
         d = decode_observation(obs)
         u, g, dl = ND.u(d.velocity_mps), float(d.fpa_rad), ND.delta(d.altitude_m)
-        roots = zo.positive_real_roots(
+        roots = rt.positive_real_roots(
             zo.cubic_coefficients(np.array([u]), np.array([g]), np.array([dl]), ND)
         )[0]
         roots = roots[np.isfinite(roots)]
@@ -358,7 +359,7 @@ def test_limit_21_agrees_with_17b_as_zf_to_0():
     prev = np.inf
     for z in (1e-3, 1e-4, 1e-5, 1e-6):
         dd = _branch_ddelta(gamma, z)
-        f, _, _ = zo.polyval3(zo.quartic_coefficients(gamma, dd, ND.A2), z)
+        f, _, _ = rt.polyval3(zo.quartic_coefficients(gamma, dd, ND.A2), z)
         assert abs(f) < 1e-12 * z**4 + 1e-30  # z is a root of (18)
         e17 = zo.pullup_eta_17b(gamma, dd, z, ND.A2)
         e21 = zo.pullup_eta_21(gamma, z, ND.A2)
@@ -479,7 +480,7 @@ def test_three_positive_roots_picks_smallest_exit_climbing_root():
     continuous with the past (and the only exit-climbing one) is the smallest."""
     gamma, z_true = 0.01, 2e-4
     dd = float(_branch_ddelta(gamma, z_true))
-    roots = zo.positive_real_roots(
+    roots = rt.positive_real_roots(
         zo.quartic_coefficients(np.array([gamma]), np.array([dd]), ND.A2)
     )[0]
     roots = roots[np.isfinite(roots)]
