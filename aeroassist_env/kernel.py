@@ -41,6 +41,14 @@ are imported only when such an env is built, never by ``import aeroassist_env``)
 ``cache=True``: numba keeps the machine code in ``aeroassist_env/__pycache__`` (files
 ``kernel.*.nbi`` / ``.nbc``) when that directory is writable, else in its user-wide cache
 (``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``); ``NUMBA_CACHE_DIR`` overrides both.
+:func:`step_parallel` (the same step, lanes spread over numba threads: ``num_threads > 1``)
+is compiled only by an env that asks for threads.
+
+Performance notes (measured): the per-lane code passes parameters and constants as tuples of
+floats, never as arrays or array views (each array argument of a call or row view costs an
+atomic reference-count increment and decrement per lane: ~16 % of the pull-up step before,
+and contended between threads); what remains is the RK4 itself (12 libm exp/sincos calls per
+RK4 step, no SVML), the cruise-altitude solves (a libm log per iteration) and the stores.
 """
 
 from __future__ import annotations
@@ -67,6 +75,7 @@ __all__ = [
     "event_value",
     "locate",
     "step",
+    "step_parallel",
     "reset_lane",
     "final_info",
     "bare_rk4",
@@ -345,16 +354,74 @@ def _clip32(x, lo, hi):
 
 
 @njit
-def _write_obs(obs, i, h, v, g, target, t, oc, lo, hi):
+def _obs_values(h, v, g, target, t, oc, lo, hi):
     """observation.encode_observation for one lane (``oc``: :data:`OBS_CONSTANTS`)."""
-    obs[i, 0] = _clip32((h - oc[0]) / oc[1], lo[0], hi[0])
-    obs[i, 1] = _clip32((v - oc[2]) / oc[3], lo[1], hi[1])
-    obs[i, 2] = _clip32(g / oc[4], lo[2], hi[2])
-    obs[i, 3] = _clip32((target - oc[0]) / oc[1], lo[3], hi[3])
-    obs[i, 4] = _clip32(t / oc[5], lo[4], hi[4])
+    return (
+        _clip32((h - oc[0]) / oc[1], lo[0], hi[0]),
+        _clip32((v - oc[2]) / oc[3], lo[1], hi[1]),
+        _clip32(g / oc[4], lo[2], hi[2]),
+        _clip32((target - oc[0]) / oc[1], lo[3], hi[3]),
+        _clip32(t / oc[5], lo[4], hi[4]),
+    )
 
 
+# Parameter rows, the float configuration and the observation constants travel through the
+# per-lane code as tuples (passed by value), not as arrays: an array argument of a call, or a
+# row view ``truth[i]``, costs an atomic reference-count increment and decrement per lane and
+# call (measured: ~16 % of the pull-up step, and contended across threads).
 @njit
+def _row(a, j):
+    """Row ``j`` of a parameter array (columns :data:`PARAMS`) as a tuple."""
+    return (
+        a[j, 0],
+        a[j, 1],
+        a[j, 2],
+        a[j, 3],
+        a[j, 4],
+        a[j, 5],
+        a[j, 6],
+        a[j, 7],
+        a[j, 8],
+        a[j, 9],
+        a[j, 10],
+    )
+
+
+@njit_inline
+def _cf_tuple(cf):
+    return (
+        cf[0],
+        cf[1],
+        cf[2],
+        cf[3],
+        cf[4],
+        cf[5],
+        cf[6],
+        cf[7],
+        cf[8],
+        cf[9],
+        cf[10],
+        cf[11],
+        cf[12],
+        cf[13],
+        cf[14],
+        cf[15],
+    )
+
+
+@njit_inline
+def _pick(k, e0, e1, e2, e3, e4):
+    if k == 0:
+        return e0
+    if k == 1:
+        return e1
+    if k == 2:
+        return e2
+    if k == 3:
+        return e3
+    return e4
+
+
 def step(
     actions,
     reset_idx,
@@ -403,14 +470,28 @@ def step(
     are written.  ``truth``: parameter rows (one, or one per lane when ``per_lane``).
     """
     n = s_v.shape[0]
+    cft = _cf_tuple(cf)
+    p_shared = _row(truth, 0)
+    nom = (
+        nominal[0],
+        nominal[1],
+        nominal[2],
+        nominal[3],
+        nominal[4],
+        nominal[5],
+        nominal[6],
+        nominal[7],
+        nominal[8],
+        nominal[9],
+        nominal[10],
+    )
+    oct_ = (oc[0], oc[1], oc[2], oc[3], oc[4], oc[5])
+    lo = (obs_lo[0], obs_lo[1], obs_lo[2], obs_lo[3], obs_lo[4])
+    hi = (obs_hi[0], obs_hi[1], obs_hi[2], obs_hi[3], obs_hi[4])
     n_ev = events.shape[0]
-    dt = cf[0]
-    v_max, h_lo, h_hi = cf[1], cf[2], cf[3]
-    floor = cf[4]
-    evn = np.empty(5)
-    ndone = 0
-    for i in range(n):
-        if autoreset[i]:  # reset below; this step reports the old (terminal) state
+    dt, v_max, h_lo, h_hi = cft[0], cft[1], cft[2], cft[3]
+    for i in numba.prange(n):  # a plain range unless compiled with parallel=True
+        if autoreset[i]:  # reset after the loop; this step reports the old (terminal) state
             info[0, i] = s_h[i]
             info[1, i] = s_v[i]
             info[2, i] = s_g[i]
@@ -424,7 +505,7 @@ def step(
             max_eta[i] = 0.0
             autoreset[i] = False
             continue
-        p = truth[i if per_lane else 0]
+        p = _row(truth, i) if per_lane else p_shared
         eta = actions[i] * p[8]
         x0, x1, x2, x3 = s_range[i], s_v[i], s_g[i], s_h[i]
         v_before = x1
@@ -441,7 +522,7 @@ def step(
             if not (finite and math.isfinite(y0 + y2)):
                 code = _CRASH  # the lane keeps its last state
                 break
-            e0, e1, e2, e3, e4 = events_all(mode, y1, y2, y3, hf, p, cf)
+            e0, e1, e2, e3, e4 = events_all(mode, y1, y2, y3, hf, p, cft)
             fired = (
                 (events[0, i] < 0.0 and e0 >= 0.0)
                 or (events[1, i] < 0.0 and e1 >= 0.0)
@@ -455,25 +536,22 @@ def step(
                 mode == MODE_HANDOFF
                 and events[0, i] < 0.0
                 and e0 < 0.0
-                and min(x2, y2) <= cf[7]
-                and max(x2, y2) >= -cf[7]
+                and min(x2, y2) <= cft[7]
+                and max(x2, y2) >= -cft[7]
             ):
-                graze = _graze(x0, x1, x2, x3, y1, y2, y3, eta, p, cf)
+                graze = _graze(x0, x1, x2, x3, y1, y2, y3, eta, p, cft)
                 if math.isfinite(graze):
                     fired = True
             if fired:
-                evn[0], evn[1], evn[2] = e0, e1, e2
-                if n_ev == 5:
-                    evn[3], evn[4] = e3, e4
                 best_tau = math.inf
                 for k in range(n_ev):
                     grazed = k == 0 and math.isfinite(graze)
-                    if not (grazed or (events[k, i] < 0.0 and evn[k] >= 0.0)):
+                    if not (grazed or (events[k, i] < 0.0 and _pick(k, e0, e1, e2, e3, e4) >= 0.0)):
                         continue
                     tau, l0, l1, l2, l3 = locate(
-                        k, mode, x0, x1, x2, x3, eta, graze if grazed else dt, hf, p, cf
+                        k, mode, x0, x1, x2, x3, eta, graze if grazed else dt, hf, p, cft
                     )
-                    if tau < best_tau and _accepted(k, mode, l1, l2, l3, p, cf):
+                    if tau < best_tau and _accepted(k, mode, l1, l2, l3, p, cft):
                         best_tau = tau
                         code = codes[k]
                         y0, y1, y2, y3 = l0, l1, l2, l3
@@ -488,7 +566,7 @@ def step(
         s_time[i] = t
         steps[i] += 1
         term = code != 0
-        out_of_time = t >= cf[9] or (max_steps >= 0 and steps[i] >= max_steps)
+        out_of_time = t >= cft[9] or (max_steps >= 0 and steps[i] >= max_steps)
         trunc = (not term) and out_of_time
         if trunc:
             code = _TIMEOUT
@@ -497,11 +575,12 @@ def step(
         reason[i] = code
         max_eta[i] = max(max_eta[i], abs(eta))
         if mode == MODE_PULLUP:
-            target[i] = hf
+            tgt = hf
         else:
-            tgt = cruise_altitude(x1, target[i], target_iterations, nominal)
-            target[i] = tgt if math.isfinite(tgt) else floor
-        reward[i] = -(v_before - x1) / cf[10]
+            tgt = cruise_altitude(x1, target[i], target_iterations, nom)
+            tgt = tgt if math.isfinite(tgt) else cft[4]
+        target[i] = tgt
+        reward[i] = -(v_before - x1) / cft[10]
         info[0, i] = x3
         info[1, i] = x1
         info[2, i] = x2
@@ -509,10 +588,15 @@ def step(
         info[4, i] = t
         info[5, i] = eta
         if term or trunc:
+            autoreset[i] = True
+        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3], obs[i, 4] = _obs_values(
+            x3, x1, x2, tgt, t, oct_, lo, hi
+        )
+    ndone = 0
+    for i in range(n):  # the lanes that ended this step (flagged for autoreset), in order
+        if autoreset[i]:
             done_idx[ndone] = i
             ndone += 1
-            autoreset[i] = True
-        _write_obs(obs, i, x3, x1, x2, target[i], t, oc, obs_lo, obs_hi)
     for j in range(reset_idx.shape[0]):
         i = reset_idx[j]
         reset_lane(
@@ -532,13 +616,31 @@ def step(
             max_eta,
             steps,
             events,
-            truth[i if per_lane else 0],
-            nominal,
-            cf,
+            _row(truth, i) if per_lane else p_shared,
+            nom,
+            cft,
             mode,
         )
-        _write_obs(obs, i, s_h[i], s_v[i], s_g[i], target[i], 0.0, oc, obs_lo, obs_hi)
+        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3], obs[i, 4] = _obs_values(
+            s_h[i], s_v[i], s_g[i], target[i], 0.0, oct_, lo, hi
+        )
     return ndone
+
+
+# Two compilations of the same code: ``step`` (serial) and ``step_parallel`` (the lanes in
+# numba threads, ``parallel=True``; compiled only when an env asks for threads, at its first
+# step).  ``step_parallel`` is a copy of the function under another name: numba's cache keys
+# a function by name, source line and bytecode, not by its compile options, so one function
+# compiled both ways would share one cache entry.
+step_parallel = numba.njit(parallel=True, **_JIT)(
+    type(step)(
+        step.__code__.replace(co_name="step_parallel", co_qualname="step_parallel"),
+        step.__globals__,
+        "step_parallel",
+    )
+)
+step_parallel.__doc__ = step.__doc__
+step = njit(step)
 
 
 @njit
@@ -643,7 +745,7 @@ def final_info(
     tol_h, tol_g = cf[6], cf[7]
     for j in range(ndone):
         i = done_idx[j]
-        p = truth[i if per_lane else 0]
+        p = _row(truth, i if per_lane else 0)
         v, g, h = s_v[i], s_g[i], s_h[i]
         code = reason[i]
         failed = code == _CRASH or code == _SKIP or code == _TIMEOUT
@@ -699,6 +801,7 @@ def final_info(
 @njit
 def bare_rk4(s_range, s_v, s_g, s_h, actions, dt, p):
     """The benchmark's floor: one RK4 step of the same equations per lane, nothing else."""
+    pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10])
     for i in range(s_v.shape[0]):
-        y0, y1, y2, y3 = rk4(s_range[i], s_v[i], s_g[i], s_h[i], actions[i] * p[8], dt, p)
+        y0, y1, y2, y3 = rk4(s_range[i], s_v[i], s_g[i], s_h[i], actions[i] * pt[8], dt, pt)
         s_range[i], s_v[i], s_g[i], s_h[i] = y0, y1, y2, y3

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import sys
 from typing import Any
 
 import numpy as np
@@ -61,6 +62,12 @@ __all__ = [
 
 BACKENDS = ("auto", "numba", "numpy")
 _MODES = {"handoff": 1, "apex": 2, "first-upward": 3}  # kernel.MODE_* (cruise); pull-up 0
+_POOL_SIZE = 3  # output buffer sets kept per kind (see AeroassistVectorEnv._buffers)
+
+
+def _free_refs(arrays: tuple[np.ndarray, ...]) -> list[int]:
+    """Reference counts of ``arrays`` as :meth:`AeroassistVectorEnv._buffers` sees them."""
+    return [sys.getrefcount(a) for a in arrays]
 
 
 def _kernel_unsupported(cfg: EnvConfig) -> str | None:
@@ -101,6 +108,28 @@ def _param_rows(model: Model, length: int) -> np.ndarray:
     return np.ascontiguousarray(
         np.stack([np.broadcast_to(np.asarray(c, dtype=float), (length,)) for c in cols], 1)
     )
+
+
+def _check_num_threads(num_threads: Any, backend: str) -> int:
+    """The kernel threads in force for ``num_threads`` (see :class:`AeroassistVectorEnv`);
+    ValueError outside 1..numba.config.NUMBA_NUM_THREADS."""
+    if num_threads is None:
+        return 1
+    if backend == "numba":
+        import numba
+
+        limit = int(numba.config.NUMBA_NUM_THREADS)
+        allowed = f"an integer in 1..{limit} (numba.config.NUMBA_NUM_THREADS) or None"
+    else:
+        limit, allowed = None, "an integer >= 1 or None"
+    if (
+        isinstance(num_threads, bool)
+        or not isinstance(num_threads, (int, np.integer))
+        or num_threads < 1
+        or (limit is not None and num_threads > limit)
+    ):
+        raise ValueError(f"num_threads must be {allowed}, got {num_threads!r}")
+    return int(num_threads) if backend == "numba" else 1
 
 
 def _resolve_backend(backend: Any, cfg: EnvConfig) -> str:
@@ -154,6 +183,19 @@ class AeroassistVectorEnv(VectorEnv):
     relative, identical flags and reasons).  The first numba step of a process loads the
     compiled code from numba's cache (about a second) or, the first time after an install or
     an edit of ``kernel.py``, compiles it (10-40 s).
+
+    ``num_threads``: threads of the compiled step (numba backend).  ``None`` or 1 (default):
+    serial.  ``k > 1``: the lanes are split over ``k`` numba threads (``parallel=True``
+    variant of the same kernel, compiled and cached the first time it is used; the step sets
+    ``numba.set_num_threads(k)`` for its duration).  Results are identical to the serial
+    step (the lanes are independent; the autoreset draws stay in Python, in lane order).
+    Allowed: 1..``numba.config.NUMBA_NUM_THREADS`` (ValueError otherwise).  With the numpy
+    backend it has no effect (``env.num_threads`` is then 1).  Threads help only with free
+    cores: on a loaded machine numba's OpenMP workers spin-wait and the step slows down.
+
+    The compiled step's output arrays (observations, rewards, flags, ``info`` arrays) are
+    either fresh or recycled from an earlier step only once nothing references them any more
+    (the caller dropped them and every view of them): arrays that are kept never change.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -168,6 +210,7 @@ class AeroassistVectorEnv(VectorEnv):
         density_scale: float | None = None,
         max_episode_steps: int | None = None,
         backend: str = "auto",
+        num_threads: int | None = None,
         **overrides: Any,
     ) -> None:
         if not (isinstance(num_envs, int) and num_envs >= 1):
@@ -211,6 +254,7 @@ class AeroassistVectorEnv(VectorEnv):
         # Event values of the current states, carried from step to step (not recomputed).
         self._events = tuple(np.zeros(num_envs) for _ in self._reason_codes)
         self.backend = _resolve_backend(backend, self.config)
+        self.num_threads = _check_num_threads(num_threads, self.backend)
         if self.backend == "numba":
             self._init_kernel()
 
@@ -220,6 +264,7 @@ class AeroassistVectorEnv(VectorEnv):
         from aeroassist_env import kernel
 
         self._kernel = kernel
+        self._kernel_step = kernel.step if self.num_threads == 1 else kernel.step_parallel
         n, cfg = self.num_envs, self.config
         self._ev2d = np.zeros((len(self._reason_codes), n))
         self._events = tuple(self._ev2d)  # row views: _reset_envs writes into them
@@ -266,6 +311,13 @@ class AeroassistVectorEnv(VectorEnv):
         self._obs_lo = OBS_LOW.astype(np.float32)
         self._obs_hi = OBS_HIGH.astype(np.float32)
         self._empty_f = np.zeros(0)
+        # Output buffers (see _buffers).  _free_count: the reference count of a pooled array
+        # that nothing outside the pool references, as _free_refs sees it (measured, not
+        # assumed: it depends on the interpreter).
+        self._pools: dict[str, list[tuple[np.ndarray, ...]]] = {"step": [], "final": []}
+        self._reuse_buffers = True
+        probe: list[tuple[np.ndarray, ...]] = [(np.empty(1),)]
+        self._free_count = max(_free_refs(probe[0]))
         self._final_info_compiled = False
         self._residual_keys = kernel.RESIDUALS[self._mode]
         self._boundary_names = np.array((*HANDOFF_BOUNDARIES, None), dtype=object)
@@ -284,6 +336,23 @@ class AeroassistVectorEnv(VectorEnv):
             self._draws_valid = False
         else:
             self._draws_valid = True
+
+    def _buffers(self, kind: str, make: Any) -> tuple[np.ndarray, ...]:
+        """Output arrays for this step: a pooled set none of whose arrays is referenced
+        outside the pool any more (the caller dropped them and every view of them), else a
+        fresh set from ``make()`` (kept in the pool while it has room).  So an array handed
+        out is never written again while anything can still see it; only dropped arrays are
+        recycled (this saves the page faults of fresh multi-MB arrays at large N)."""
+        pool = self._pools[kind]
+        if self._reuse_buffers:
+            free = self._free_count
+            for bufs in pool:
+                if max(_free_refs(bufs)) <= free:
+                    return bufs
+        bufs = make()
+        if self._reuse_buffers and len(pool) < _POOL_SIZE:
+            pool.append(bufs)
+        return bufs
 
     def _draw_entries(self, n: int) -> tuple[np.ndarray, ...]:
         """Entries (h, V, gamma, h_f) of ``n`` autoresets: ``_entry_from_options(cfg, None,
@@ -375,51 +444,66 @@ class AeroassistVectorEnv(VectorEnv):
             h, v, g, hf = self._draw_entries(pend.size)
         else:
             h = v = g = hf = self._empty_f
-        obs = np.empty((n, 5), dtype=np.float32)
-        reward = np.empty(n)
-        terminated = np.empty(n, dtype=bool)
-        truncated = np.empty(n, dtype=bool)
-        per_step = np.empty((6, n))
-        rng, vel, fpa, alt = self._state
-        ndone = self._kernel.step(
-            a,
-            pend,
-            h,
-            v,
-            g,
-            hf,
-            rng,
-            vel,
-            fpa,
-            alt,
-            self._time_s,
-            self._entry_velocity,
-            self._exit_altitude,
-            self._target,
-            self._max_abs_eta,
-            self._steps,
-            self._autoreset,
-            self._ev2d,
-            self._truth_rows,
-            self._per_lane,
-            self._nominal_row,
-            self._cf,
-            self._mode,
-            cfg.rk4_substeps,
-            _TARGET_ITERATIONS,
-            -1 if self.max_episode_steps is None else int(self.max_episode_steps),
-            self._codes,
-            self._obs_constants,
-            self._obs_lo,
-            self._obs_hi,
-            obs,
-            reward,
-            terminated,
-            truncated,
-            self._reason,
-            per_step,
-            self._done_idx,
+        obs, reward, terminated, truncated, per_step = self._buffers(
+            "step",
+            lambda: (
+                np.empty((n, 5), dtype=np.float32),
+                np.empty(n),
+                np.empty(n, dtype=bool),
+                np.empty(n, dtype=bool),
+                np.empty((6, n)),
+            ),
         )
+        rng, vel, fpa, alt = self._state
+        threads = self.num_threads
+        if threads > 1:
+            import numba
+
+            before = numba.get_num_threads()
+            numba.set_num_threads(threads)
+        try:
+            ndone = self._kernel_step(
+                a,
+                pend,
+                h,
+                v,
+                g,
+                hf,
+                rng,
+                vel,
+                fpa,
+                alt,
+                self._time_s,
+                self._entry_velocity,
+                self._exit_altitude,
+                self._target,
+                self._max_abs_eta,
+                self._steps,
+                self._autoreset,
+                self._ev2d,
+                self._truth_rows,
+                self._per_lane,
+                self._nominal_row,
+                self._cf,
+                self._mode,
+                cfg.rk4_substeps,
+                _TARGET_ITERATIONS,
+                -1 if self.max_episode_steps is None else int(self.max_episode_steps),
+                self._codes,
+                self._obs_constants,
+                self._obs_lo,
+                self._obs_hi,
+                obs,
+                reward,
+                terminated,
+                truncated,
+                self._reason,
+                per_step,
+                self._done_idx,
+            )
+        finally:
+            if threads > 1:
+                numba.set_num_threads(before)
         ones = np.ones(n, dtype=bool)
         info = {
             "altitude_m": per_step[0],
@@ -453,9 +537,14 @@ class AeroassistVectorEnv(VectorEnv):
         ``reward``."""
         n, idx = self.num_envs, self._pending
         keys = self._residual_keys
-        out = np.empty((4 + len(keys), n))
-        success = np.empty(n, dtype=bool)
-        boundary = np.empty(n, dtype=np.int8)
+        out, success, boundary = self._buffers(
+            "final",
+            lambda: (
+                np.empty((4 + len(keys), n)),
+                np.empty(n, dtype=bool),
+                np.empty(n, dtype=np.int8),
+            ),
+        )
         _, vel, fpa, alt = self._state
         self._kernel.final_info(
             idx,
@@ -478,7 +567,7 @@ class AeroassistVectorEnv(VectorEnv):
             boundary,
             reward,
         )
-        reason = np.full(n, None, dtype=object)
+        reason = np.empty(n, dtype=object)  # None-filled
         reason[idx] = self._reason_names[self._reason[idx]]
         info["velocity_loss_mps"] = out[0]
         info["maneuver_time_s"] = out[1]
@@ -488,7 +577,9 @@ class AeroassistVectorEnv(VectorEnv):
         info["max_abs_eta"] = out[3]
         residuals: dict[str, Any] = {k: out[4 + j] for j, k in enumerate(keys)}
         if self._handoff:
-            residuals["handoff_boundary"] = self._boundary_names[boundary]
+            names = np.empty(n, dtype=object)  # None-filled: the lanes that did not end
+            names[idx] = self._boundary_names[boundary[idx]]
+            residuals["handoff_boundary"] = names
         residuals.update({f"_{k}": done.copy() for k in residuals})
         info["residuals"] = residuals
         for key in ("velocity_loss_mps", "maneuver_time_s", "success", "reason", "penalty_mps"):

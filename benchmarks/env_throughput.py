@@ -2,7 +2,8 @@
 
 Vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``), both tasks, each
 backend (``"numpy"``; ``"numba"`` when it constructs; ``"auto"`` is reported as what it
-resolves to), at each N (default 4096 and 65536), beside
+resolves to) and the numba backend on 2 threads (``num_threads=2``, label "numba x2
+threads"), at each N (default 4096 and 65536), beside
 
 * ``CartPole-v1``'s native vector env at the same N (the Gymnasium peer), and
 * the bare RK4 kernel of the same technology: one RK4 step of eqs. (1) per lane, times the
@@ -56,6 +57,10 @@ from aeroassist_env.registration import ENV_ID
 
 TASKS = ("pullup", "cruise")
 BACKENDS = ("numpy", "numba")
+# Env rows per task: (row key suffix, backend, num_threads).  The targets judge the default
+# (serial) rows; the threaded row is shown beside them, not judged.
+VARIANTS = (("numpy", "numpy", None), ("numba", "numba", None), ("numba-x2", "numba", 2))
+THREADS_LABEL = "numba x{} threads"
 PEER_VECTOR = "CartPole-v1"
 PEER_SINGLE = "Pendulum-v1"
 # Targets (issue 12).  Vector: speed as a multiple of CartPole-vec at the same N (>= 0.5x at
@@ -226,22 +231,31 @@ def _resolved_backend(env: Any) -> str | None:
     return None
 
 
-def make_aeroassist_vec(task: str, n: int, backend: str) -> tuple[Any, str, str | None]:
+def make_aeroassist_vec(
+    task: str, n: int, backend: str, num_threads: int | None = None
+) -> tuple[Any, str, str | None]:
     """(env, label, note).  ``backend="numpy"`` falls back to the plain constructor (labelled
-    "numpy") when the env has no ``backend`` option yet; other backends raise instead."""
+    "numpy") when the env has no ``backend`` option yet; other backends raise instead.
+    ``num_threads`` (numba) is passed through ``gym.make_vec``'s kwargs when given."""
     env_id = ENV_ID[task]
+    extra = {} if num_threads is None else {"num_threads": num_threads}
     try:
         env = gym.make_vec(
-            env_id, num_envs=n, vectorization_mode="vector_entry_point", backend=backend
+            env_id, num_envs=n, vectorization_mode="vector_entry_point", backend=backend, **extra
         )
     except (TypeError, ValueError) as exc:
-        if backend != "numpy":
+        if backend != "numpy" or num_threads is not None:
             raise
         env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
         return env, "numpy", f"no backend option ({type(exc).__name__}): default constructor"
     resolved = _resolved_backend(env)
     if resolved is not None and resolved != backend:
         raise ValueError(f"backend={backend!r} constructed an env with backend {resolved!r}")
+    if num_threads is not None:
+        got = getattr(env.unwrapped, "num_threads", None)
+        if got != num_threads:
+            raise ValueError(f"num_threads={num_threads} constructed an env with {got!r} threads")
+        return env, THREADS_LABEL.format(num_threads), None
     return env, backend, None
 
 
@@ -381,10 +395,10 @@ def measure_vector(n: int, args: argparse.Namespace, log) -> dict[str, Any]:
     rows["cartpole"] = cart
     model = config = None
     for task in TASKS:
-        for backend in BACKENDS:
-            key = f"{task}/{backend}"
+        for suffix, backend, threads in VARIANTS:
+            key = f"{task}/{suffix}"
             try:
-                env, label, note = make_aeroassist_vec(task, n, backend)
+                env, label, note = make_aeroassist_vec(task, n, backend, threads)
             except Exception as exc:  # noqa: BLE001 (a backend that does not construct: report)
                 failed[key] = f"{type(exc).__name__}: {exc}"
                 log(f"  {key}: not measured ({failed[key][:200]})")
@@ -397,7 +411,13 @@ def measure_vector(n: int, args: argparse.Namespace, log) -> dict[str, Any]:
                 f"steps / {row.warmup_ended} episodes ended in {time.perf_counter() - t0:.1f} s"
             )
             rows[key] = row
-            meta[key] = {"label": label, "note": note}
+            meta[key] = {
+                "label": label,
+                "note": note,
+                "technology": backend,
+                "num_threads": threads,
+                "judged": threads is None,
+            }
             if model is None:
                 model, config = env.unwrapped.truth_model, env.unwrapped.config
     if model is None:  # no aeroassist env constructed: the kernels still need a model
@@ -436,7 +456,8 @@ def measure_vector(n: int, args: argparse.Namespace, log) -> dict[str, Any]:
         mine = entry["ns_per_lane_step_repeats"]
         entry["x_cartpole"] = _median_ratio(cart, mine)
         if "/" in key and not key.startswith("kernel/"):
-            kern = out["rows"][f"kernel/{entry['label']}"]["ns_per_lane_step_repeats"]
+            # (the threaded row against the serial bare kernel of its technology)
+            kern = out["rows"][f"kernel/{entry['technology']}"]["ns_per_lane_step_repeats"]
             entry["x_kernel"] = _median_ratio(mine, kern)
     return out
 
@@ -479,12 +500,16 @@ def measure_single(args: argparse.Namespace, log) -> dict[str, Any]:
 
 
 def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
-    """One line per target: what, value, target, higher (is better), met."""
+    """One line per target: what, value, target, higher (is better), met, judged.  The
+    default (serial) rows are judged; the threaded rows are shown beside them (``judged``
+    False: their figure depends on the cores free, not on the kernel)."""
     lines = []
 
-    def add(what: str, value: float, target: float, higher: bool) -> None:
+    def add(what: str, value: float, target: float, higher: bool, judged: bool = True) -> None:
         met = value >= target if higher else value <= target
-        lines.append(dict(what=what, value=value, target=target, higher=higher, met=bool(met)))
+        lines.append(
+            dict(what=what, value=value, target=target, higher=higher, met=bool(met), judged=judged)
+        )
 
     for block in results["vector"]:
         n = block["num_envs"]
@@ -492,16 +517,16 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
         for key, e in block["rows"].items():
             if key == "cartpole" or key.startswith("kernel/"):
                 continue
+            judged = e.get("judged", True)
             what = f"vector {key.split('/')[0]} [{e['label']}] N={n}"
             cart = f"{what} speed vs CartPole-vec"
             if large:
-                add(cart, e["x_cartpole"], TARGET_VS_CARTPOLE_LARGE_N, True)
+                add(cart, e["x_cartpole"], TARGET_VS_CARTPOLE_LARGE_N, True, judged)
             else:
-                add(cart, e["x_cartpole"], TARGET_VS_CARTPOLE_SMALL_N, True)
-                add(f"{cart} (stretch)", e["x_cartpole"], STRETCH_VS_CARTPOLE_SMALL_N, True)
-            add(
-                f"{what} time / bare {e['label']} kernel", e["x_kernel"], TARGET_KERNEL_RATIO, False
-            )
+                add(cart, e["x_cartpole"], TARGET_VS_CARTPOLE_SMALL_N, True, judged)
+                add(f"{cart} (stretch)", e["x_cartpole"], STRETCH_VS_CARTPOLE_SMALL_N, True, judged)
+            kern = f"{what} time / bare {e.get('technology', e['label'])} kernel"
+            add(kern, e["x_kernel"], TARGET_KERNEL_RATIO, False, judged)
     for task in TASKS:
         e = results["single"][task]
         add(f"single {task} speed vs Pendulum-v1", e["x_pendulum"], TARGET_VS_PENDULUM, True)
@@ -519,7 +544,7 @@ def print_report(results: dict[str, Any]) -> None:
     print(f"backend 'auto' resolves to: {results['auto_backend']}")
     print(f"numba kernel vs dynamics.rk4_step: max relative difference {cfg['kernel_check']:.2g}")
     head = (
-        f"  {'row':44s} {'ns/lane-step':>12s} {'x CartPole':>10s} {'x kernel':>9s} "
+        f"  {'row':52s} {'ns/lane-step':>12s} {'x CartPole':>10s} {'x kernel':>9s} "
         f"{'first call (compile)':>21s}  warm-up"
     )
     for block in results["vector"]:
@@ -537,27 +562,27 @@ def print_report(results: dict[str, Any]) -> None:
             else:
                 first, warm = f"{'':21s}", "" if e["finite"] else "  (state broke down)"
             print(
-                f"  {e['name']:44s} {e['ns_per_lane_step']:12.1f} {e['x_cartpole']:10.3f} "
+                f"  {e['name']:52s} {e['ns_per_lane_step']:12.1f} {e['x_cartpole']:10.3f} "
                 f"{xk} {first}{warm}"
             )
         for key, why in block["not_measured"].items():
             short = why if len(why) <= 90 else why[:87] + "..."
-            print(f"  {key:44s} not measured: {short}")
+            print(f"  {key:52s} not measured: {short}")
     print("\nsingle env (gym.make)")
-    print(f"  {'row':44s} {'steps/s':>12s} {'ns/step':>10s} {'x Pendulum':>10s}")
+    print(f"  {'row':52s} {'steps/s':>12s} {'ns/step':>10s} {'x Pendulum':>10s}")
     for e in results["single"].values():
         print(
-            f"  {e['name']:44s} {e['steps_per_s']:12,.0f} {1e9 / e['steps_per_s']:10.0f} "
+            f"  {e['name']:52s} {e['steps_per_s']:12,.0f} {1e9 / e['steps_per_s']:10.0f} "
             f"{e['x_pendulum']:10.3f}"
         )
     print("\ntargets")
     print(f"  {'target':72s} {'value':>7s} {'target':>8s}  result")
     for t in results["targets"]:
         op = ">=" if t["higher"] else "<="
-        print(
-            f"  {t['what']:72s} {t['value']:6.2f}x {op}{t['target']:5.2f}x  "
-            f"{'met' if t['met'] else 'MISSED'}"
-        )
+        verdict = "met" if t["met"] else "MISSED"
+        if not t.get("judged", True):
+            verdict = f"(shown, not judged: would be {verdict.lower()})"
+        print(f"  {t['what']:72s} {t['value']:6.2f}x {op}{t['target']:5.2f}x  {verdict}")
 
 
 def write_json(path: Path, results: dict[str, Any]) -> None:

@@ -56,6 +56,7 @@ def test_quick_prints_every_row(quick_run) -> None:
         assert f"{ENV_ID[task]} [numpy]" in text
         # numba: measured, or reported as not measured (the backend may not construct).
         assert f"{ENV_ID[task]} [numba]" in text or f"{task}/numba" in text
+        assert f"{ENV_ID[task]} [numba x2 threads]" in text or f"{task}/numba-x2" in text
         assert f"single {task} speed vs Pendulum-v1" in text
         assert f"vector {task} [numpy] N=128 time / bare numpy kernel" in text
     assert "met" in text or "MISSED" in text
@@ -73,11 +74,22 @@ def test_quick_writes_json(quick_run) -> None:
     assert {"cartpole", "kernel/numpy", "kernel/numba", "pullup/numpy", "cruise/numpy"} <= set(rows)
     for task in ("pullup", "cruise"):
         assert f"{task}/numba" in rows or f"{task}/numba" in block["not_measured"]
+        assert f"{task}/numba-x2" in rows or f"{task}/numba-x2" in block["not_measured"]
+        if f"{task}/numba-x2" in rows:
+            row = rows[f"{task}/numba-x2"]
+            assert row["label"] == "numba x2 threads" and row["num_threads"] == 2
+            assert row["technology"] == "numba" and row["judged"] is False
+            assert row["x_kernel"] > 0.0
     for entry in rows.values():
         assert entry["ns_per_lane_step"] > 0.0
         assert len(entry["ns_per_lane_step_repeats"]) == cfg["repeats"]
     assert set(data["single"]) == {"pendulum", "pullup", "cruise"}
     assert all(isinstance(t["met"], bool) for t in data["targets"])
+    # The serial rows are judged, the threaded ones shown beside them.
+    judged = {t["what"]: t["judged"] for t in data["targets"]}
+    assert any(judged.values())
+    assert all(not j for w, j in judged.items() if "x2 threads" in w)
+    assert all(j for w, j in judged.items() if "[numba]" in w or "[numpy]" in w)
     assert [p.name for p in out.parent.iterdir()] == [out.name]  # no temporary file left
 
 

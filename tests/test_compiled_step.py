@@ -214,6 +214,99 @@ def test_compiled_step_equals_numpy_through_a_graze(monkeypatch) -> None:
     assert sum(found) >= 1 and "cruise" in reasons, (found, reasons)
 
 
+def _assert_identical(a, b, where: str) -> None:
+    """Bit-identical (NaN where NaN), recursively through the info dicts."""
+    if isinstance(a, dict):
+        assert list(a) == list(b), where
+        for key in a:
+            _assert_identical(a[key], b[key], f"{where} {key}")
+        return
+    assert a.dtype == b.dtype and a.shape == b.shape, where
+    assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), where
+
+
+@pytest.mark.parametrize("case", ["pullup", "cruise-v1", "cruise-dispersed"])
+def test_threaded_step_is_identical_to_serial(case) -> None:
+    """num_threads=2 (the parallel kernel) gives bit-identical results to the serial kernel,
+    over episodes with autoresets, and leaves numba's thread count as it found it."""
+    task, kwargs = CASES[case]
+    n = 12
+    envs = [AeroassistVectorEnv(n, task, backend="numba", num_threads=k, **kwargs) for k in (1, 2)]
+    assert [e.num_threads for e in envs] == [1, 2]
+    outs = [e.reset(seed=11) for e in envs]
+    _assert_identical(outs[0][0], outs[1][0], "reset obs")
+    act = _policy(n, 3)
+    before = numba.get_num_threads()
+    ends = 0
+    for k in range(300):
+        a = act(k)
+        o1, o2 = (e.step(a) for e in envs)
+        assert numba.get_num_threads() == before
+        for j, (x, y) in enumerate(zip(o1, o2, strict=True)):
+            _assert_identical(x, y, f"{case} step {k} item {j}")
+        ends += int((o1[2] | o1[3]).sum())
+    assert ends >= n, ends
+    for name in ("_state", "_time_s", "_target", "_max_abs_eta", "_events"):
+        for x, y in zip(
+            np.atleast_2d(getattr(envs[0], name)),
+            np.atleast_2d(getattr(envs[1], name)),
+            strict=True,
+        ):
+            _assert_identical(x, y, name)
+
+
+def test_output_buffers_held_are_never_overwritten() -> None:
+    """The compiled step recycles output arrays only once nothing references them: arrays
+    (and views of them) kept by the caller keep their values; dropped ones are reused."""
+    n = 12
+    venv = AeroassistVectorEnv(n, "cruise", backend="numba")
+    venv.reset(seed=0)
+    act = _policy(n, 3)
+    kept = []
+    for k in range(120):
+        out = venv.step(act(k))
+        if k % 7 == 0:  # keep the whole tuple, a view, or one array of the info dict
+            held = [out, out[1][2:5], out[4]["altitude_m"]]
+            if "reason" in out[4]:
+                held.append(out[4]["residuals"]["cruise_altitude_m"])
+            snap = [
+                (o, np.copy(o))
+                for o in (out[0], out[1], out[2], out[3], *held[1:], *out[4].values())
+                if isinstance(o, np.ndarray)
+            ]
+            kept.append((held, snap))
+        del out
+    for _, snap in kept:
+        for arr, copy in snap:
+            assert np.array_equal(arr, copy, equal_nan=arr.dtype.kind == "f")
+    # Dropped outputs are recycled: once nothing holds them, the same arrays come back.
+    del kept, snap, held
+    ids = []
+    for k in range(4):
+        out = venv.step(act(k))
+        ids.append((id(out[0]), id(out[1])))
+        del out
+    assert ids[0] == ids[1] == ids[2] == ids[3]
+
+
+def test_num_threads_choice_and_errors() -> None:
+    top = numba.config.NUMBA_NUM_THREADS
+    assert AeroassistVectorEnv(2, backend="numba").num_threads == 1
+    assert AeroassistVectorEnv(2, backend="numba", num_threads=1).num_threads == 1
+    assert AeroassistVectorEnv(2, backend="numba", num_threads=top).num_threads == top
+    venv = gym.make_vec(
+        ENV_ID["pullup"], num_envs=2, vectorization_mode="vector_entry_point", num_threads=top
+    )
+    assert venv.unwrapped.num_threads == top
+    for bad in (0, -1, top + 1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match=rf"num_threads.*1\.\.{top}"):
+            AeroassistVectorEnv(2, backend="numba", num_threads=bad)
+    # The numpy backend has no threads: accepted (validated), no effect.
+    assert AeroassistVectorEnv(2, backend="numpy", num_threads=2).num_threads == 1
+    with pytest.raises(ValueError, match="num_threads"):
+        AeroassistVectorEnv(2, backend="numpy", num_threads=0)
+
+
 def test_backend_choice_and_errors(monkeypatch) -> None:
     assert AeroassistVectorEnv(2).backend == "numba"  # auto: numba importable, supported
     assert AeroassistVectorEnv(2, backend="numpy").backend == "numpy"
