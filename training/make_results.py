@@ -31,6 +31,19 @@ def _fmt(loss: float, gap: float | None) -> str:
     return f"{loss:.2f}" if gap is None else f"{loss:.2f} ({gap:+.2f}%)"
 
 
+def task_table_header(task: str) -> list[str]:
+    """Heading and column header of one task's table (a row per run: :func:`result_rows`)."""
+    heads = [f"{c['entry_altitude_m'] / 1e3:.0f} km" for c in paper_cases(task)]
+    return [
+        f"### {task}",
+        "",
+        f"| task | policy | seed | {' | '.join(heads)} | paper success | grid success | "
+        "grid gap mean / max [%] | max abs alt err paper / grid [m] | steps (selected) | "
+        "wall to it [s] | SPS |",
+        "|" + "---|" * (len(heads) + 10),
+    ]
+
+
 def result_rows(task: str, policy: str, results: dict[str, Any]) -> list[str]:
     rows = []
     for run, res in results.items():
@@ -96,15 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         task, policy, path = item.split(":", 2)
         by_task.setdefault(task, []).append((policy, json.loads(Path(path).read_text())))
     for task, entries in by_task.items():
-        heads = [f"{c['entry_altitude_m'] / 1e3:.0f} km" for c in paper_cases(task)]
-        lines += [
-            f"### {task}",
-            "",
-            f"| task | policy | seed | {' | '.join(heads)} | paper success | grid success | "
-            "grid gap mean / max [%] | max abs alt err paper / grid [m] | steps (selected) | "
-            "wall to it [s] | SPS |",
-            "|" + "---|" * (len(heads) + 10),
-        ]
+        lines += task_table_header(task)
         for policy, results in entries:
             lines += result_rows(task, policy, results)
             spread = spread_row(task, policy, results)

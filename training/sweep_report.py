@@ -12,8 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from training.evaluate import paper_cases
-from training.make_results import result_rows, spread_row
+from training.make_results import result_rows, spread_row, task_table_header
 
 if TYPE_CHECKING:
     from training.sweep import SweepConfig, TrialSpec
@@ -120,15 +119,7 @@ def results_markdown(agg: dict[str, Any]) -> str:
     for g in agg["groups"]:
         by_task.setdefault(g["task"], []).append(g)
     for task, groups in by_task.items():
-        heads = [f"{c['entry_altitude_m'] / 1e3:.0f} km" for c in paper_cases(task)]
-        lines += [
-            f"### {task}",
-            "",
-            f"| task | policy | seed | {' | '.join(heads)} | paper success | grid success | "
-            "grid gap mean / max [%] | max abs alt err paper / grid [m] | steps (selected) | "
-            "wall to it [s] | SPS |",
-            "|" + "---|" * (len(heads) + 10),
-        ]
+        lines += task_table_header(task)
         for g in groups:
             lines += result_rows(task, g["policy"], g["trials"])
             spread = spread_row(task, g["policy"], g["trials"])
